@@ -1,4 +1,4 @@
-"""The ``nanoctl`` command: ``list``, ``reproduce``, ``simulate`` (and ``drift`` when present).
+"""The ``nanoctl`` command: ``list``, ``config``, ``reproduce``, ``simulate`` (and ``drift`` when present).
 
 Only this package turns a :class:`nanoctl.errors.NanoctlError` into one stderr
 line and exit status 2 (STYLE.md, Sec. 8).
@@ -10,11 +10,12 @@ import argparse
 import importlib
 import importlib.util
 import json
+import os
 import sys
 from pathlib import Path
 
 from nanoctl import __version__
-from nanoctl.errors import NanoctlError
+from nanoctl.errors import ConfigError, NanoctlError
 
 __all__ = ["main", "build_parser"]
 
@@ -45,24 +46,96 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_config(args: argparse.Namespace) -> int:
+    from nanoctl.config import to_commented_toml
+    from nanoctl.experiments.registry import load
+
+    mod = load(args.name)
+    title = (f"nanoctl {__version__}: every key of the '{args.name}' experiment ({mod.PAPER}, {mod.TITLE}) with its "
+             f"default.\nEdit and run with `nanoctl reproduce {args.name} --config FILE`"
+             + (f" or `nanoctl simulate FILE --out DIR`." if hasattr(mod, "simulate_one") else "."))
+    sys.stdout.write(to_commented_toml(mod.Config, header={"experiment": args.name}, title=title))
+    return 0
+
+
+def _unique(names: list[str]) -> list[str]:
+    return list(dict.fromkeys(names))
+
+
+def _check_prefixed_sets(sets: list[str], names: list[str]) -> None:
+    """``NAME.key=value`` for an experiment that is not being run is an error (it would be silently ignored)."""
+    from nanoctl.experiments.registry import EXPERIMENTS, load
+
+    sections = {f for n in names for f in load(n).Config.model_fields}  # e.g. pushing_rl's section 'drift'
+    for item in sets:
+        head = item.split("=", 1)[0].strip().split(".", 1)
+        if len(head) == 2 and head[0] in EXPERIMENTS and head[0] not in names and head[0] not in sections:
+            raise ConfigError(f"--set {item!r}: experiment '{head[0]}' is not being run (running: "
+                              f"{', '.join(names)}); add it to the names or drop the setting.")
+
+
+def _config_file_for(path: str | None, names: list[str]) -> dict[str, dict]:
+    """``--config FILE`` for reproduce: name -> its keys (key ``experiment`` says which, else every name)."""
+    if path is None:
+        return {}
+    from nanoctl.config import load_config_file
+
+    data = load_config_file(path)
+    which = data.pop("experiment", None)
+    if which is None:
+        return {n: data for n in names}
+    if not isinstance(which, str) or which not in names:
+        raise ConfigError(f"configuration file '{path}': experiment = {which!r} is not among the experiments being "
+                          f"run ({', '.join(names)}).")
+    return {which: data}
+
+
+def _present_summaries(out: Path, ran: list[dict]) -> list[dict]:
+    """The summaries just made plus those of the other experiments already in ``out`` (paper order)."""
+    from nanoctl.experiments.registry import EXPERIMENTS
+
+    have = {s["experiment"]: s for s in ran}
+    for name in EXPERIMENTS:
+        f = out / name / "summary.json"
+        if name not in have and f.is_file():
+            try:
+                s = json.loads(f.read_text())
+            except (OSError, ValueError):
+                continue
+            if isinstance(s, dict) and s.get("experiment") == name and "paper" in s:
+                have[name] = {**s, "from_earlier_run": True}
+    return [have[n] for n in EXPERIMENTS if n in have]
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from nanoctl.cli._output import check_out_dir, make_out_dir
     from nanoctl.experiments.registry import Progress, available, load, resolve_config, run_experiment
     from nanoctl.experiments.report import write_report
 
-    names = args.names or available()
-    for n in names:  # unknown names and invalid configurations fail before anything runs
-        resolve_config(load(n), quick=args.quick, overrides=args.set)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    progress = Progress(quiet=args.quiet)
-    summaries = []
+    names = _unique(args.names) or available()
     for n in names:
-        progress.log(f"[nanoctl] {n} ...")
-        s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set, progress=progress)
-        progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s" + (f" ({s['message']})" if s["message"] else ""))
-        summaries.append(s)
-        write_report(out, summaries)  # keep what we have after every experiment
-    md, _ = write_report(out, summaries)
+        load(n)
+    _check_prefixed_sets(args.set, names)
+    files = _config_file_for(args.config, names)
+    # unknown names, invalid configurations and what cannot finish fail before anything runs
+    cfgs = {n: resolve_config(load(n), quick=args.quick, overrides=args.set, file_data=files.get(n)) for n in names}
+    out = check_out_dir(args.out)
+    make_out_dir(out)
+    progress = Progress(quiet=args.quiet)
+    summaries: list[dict] = []
+    try:
+        for n in names:
+            progress.log(f"[nanoctl] {n} ..." + (_FIRST_RUN_NOTE if _first_compile() else ""))
+            s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set, progress=progress,
+                               cfg=cfgs[n])
+            progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
+                         + (f" ({s['message']})" if s["message"] else ""))
+            summaries.append(s)
+            write_report(out, _present_summaries(out, summaries))  # keep what we have after every experiment
+    except KeyboardInterrupt:
+        _write_report_quietly(out, summaries)
+        raise
+    md, _ = write_report(out, _present_summaries(out, summaries))
     progress.log(f"[nanoctl] report: {md}")
     failed = [s["experiment"] for s in summaries if s["status"] != "ok"]
     if failed:
@@ -71,10 +144,43 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _write_report_quietly(out: Path, summaries: list[dict]) -> None:
+    """The report of what ran before an interrupt (with the interrupted experiment's summary)."""
+    from nanoctl.experiments.report import write_report
+
+    try:
+        write_report(out, _present_summaries(out, summaries))
+    except Exception:  # noqa: BLE001 - best effort on the way out; the summaries are already written
+        pass
+
+
+_FIRST_RUN_NOTE = " (first run: compiling the numerical kernels once, about 1-2 min; later runs reuse the cache)"
+
+
+def _first_compile() -> bool:
+    """Whether numba's cache of this package's kernels is still empty (the first run compiles them)."""
+    try:
+        import numba
+
+        import nanoctl._jit  # noqa: F401 - sets numba's cache folder
+
+        folder = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
+        return folder is not None and (not folder.is_dir() or next(folder.rglob("*.nbi"), None) is None)
+    except Exception:  # noqa: BLE001 - only decides whether to print a note
+        return False
+
+
+def _sim_config_class(mod):
+    for attr in ("SimConfig", "SimulateConfig"):
+        if hasattr(mod, attr):
+            return getattr(mod, attr)
+    return mod.Config
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from nanoctl.config import apply_overrides, load_config_file
-    from nanoctl.errors import ConfigError
-    from nanoctl.experiments.registry import Progress, load, to_jsonable
+    from nanoctl.cli._output import check_out_dir, make_out_dir, remove_if_new
+    from nanoctl.config import apply_overrides, load_config_file, validate
+    from nanoctl.experiments.registry import Progress, check_budget, clear_stale, load, to_jsonable
 
     data = apply_overrides(load_config_file(args.config), args.set)
     name = data.pop("experiment", None)
@@ -83,14 +189,40 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     mod = load(name)
     if not hasattr(mod, "simulate_one"):
         raise ConfigError(f"experiment '{name}' has no single-run simulation; use `nanoctl reproduce {name}`.")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
+    try:
+        cfg = validate(_sim_config_class(mod), data)
+        check_budget(name, cfg, single=True)
+    except ConfigError as exc:
+        raise ConfigError(f"configuration file '{args.config}': {exc}") from None
+    out = check_out_dir(args.out)
+    created = make_out_dir(out)
+    clear_stale(out)
+    try:
+        summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
+    except NanoctlError:
+        if not any(out.iterdir()):
+            remove_if_new(created)
+        raise
     with open(out / "summary.json", "w") as fh:
-        json.dump(to_jsonable({"experiment": name, "seed": args.seed, "version": __version__, **summary}), fh, indent=2)
+        json.dump(to_jsonable({"experiment": name, "seed": args.seed, "version": __version__, **summary}), fh,
+                  indent=2, allow_nan=False)
     if not args.quiet:
         print(f"[nanoctl] {name}: {summary.get('status', 'ok')} -> {out / 'summary.json'}")
     return 0 if summary.get("status", "ok") == "ok" else 1
+
+
+_SEED_MAX = 2**63 - 1
+
+
+def _seed(text: str) -> int:
+    """argparse type of ``--seed``: an integer in 0..2**63-1."""
+    try:
+        v = int(text.strip(), 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer in 0..{_SEED_MAX} (2**63-1), got {text!r}") from None
+    if not 0 <= v <= _SEED_MAX:
+        raise argparse.ArgumentTypeError(f"must be in 0..{_SEED_MAX} (2**63-1), got {v}")
+    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -102,21 +234,33 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("list", help="name every experiment, plant and controller")
     s.set_defaults(func=_cmd_list)
 
+    s = sub.add_parser("config", help="print every configuration key of an experiment, with its default, as TOML",
+                       description="Print every key of an experiment's configuration with its default as TOML, "
+                                   "each line commented with its unit and meaning. Save it, edit it and pass it "
+                                   "to `nanoctl reproduce NAME --config FILE` (or `nanoctl simulate FILE`); "
+                                   "single keys can also be changed with `--set KEY=VALUE`.")
+    s.add_argument("name", help="experiment (see `nanoctl list`)")
+    s.set_defaults(func=_cmd_config)
+
     s = sub.add_parser("reproduce", help="run experiments and write summaries, figures and the report")
     s.add_argument("names", nargs="*", help="experiments to run (all when none is named)")
     s.add_argument("--out", default="results", help="output folder (default: results)")
     s.add_argument("--quick", action="store_true", help="shortened configurations for smoke tests")
-    s.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    s.add_argument("--seed", type=_seed, default=0, help="base seed, 0..2**63-1 (default 0)")
+    s.add_argument("--config", default=None, metavar="FILE",
+                   help="configuration file (TOML/YAML), e.g. from `nanoctl config NAME`")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a configuration value by dotted key; NAME.KEY=VALUE for one experiment only")
+                   help="override a configuration value by dotted key (keys: `nanoctl config NAME`); "
+                        "NAME.KEY=VALUE for one experiment only")
     s.add_argument("--quiet", action="store_true", help="no progress output")
     s.set_defaults(func=_cmd_reproduce)
 
     s = sub.add_parser("simulate", help="run one configured closed loop from a TOML/YAML file")
     s.add_argument("config", help="configuration file (.toml, .yaml); key 'experiment' picks the set-up")
     s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    s.add_argument("--seed", type=_seed, default=0, help="seed, 0..2**63-1 (default 0)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of the file (keys: `nanoctl config NAME`)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_simulate)
 
@@ -127,16 +271,35 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except NanoctlError as exc:
-        sys.stderr.write(f"nanoctl: error: {exc}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write("nanoctl: interrupted\n")
-        return 130
+    """Entry point; returns the exit status (2 bad input, 130 Ctrl-C, 143 SIGTERM).
+
+    Run from the command line (``argv`` None), an interrupt ends the process at once after its one line,
+    without waiting for worker threads still inside compiled code.
+    """
+    from nanoctl.cli._interrupt import exit_status, handle_signals
+    from nanoctl.experiments.registry import is_interrupt
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if hasattr(args, "seed") and (type(args.seed) is not int):  # argparse drops a value '--' without calling type
+        parser.error(f"argument --seed: must be an integer in 0..{_SEED_MAX} (2**63-1), got {args.seed!r}")
+    with handle_signals():
+        try:
+            return int(args.func(args) or 0)
+        except NanoctlError as exc:
+            sys.stderr.write(f"nanoctl: error: {exc}\n")
+            return 2
+        except BaseException as exc:
+            if not is_interrupt(exc):
+                raise
+            code = exit_status()
+            sys.stderr.write(f"nanoctl: interrupted ({'SIGTERM' if code == 143 else 'Ctrl-C'}); "
+                             "the stopped experiment's summary says status: interrupted\n")
+            if argv is None:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(code)
+            return code
 
 
 if __name__ == "__main__":

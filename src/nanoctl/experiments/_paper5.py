@@ -36,35 +36,35 @@ __all__ = ["CriticSettings", "ObserverSettings", "trial_streams", "run_critic_tr
 class CriticSettings(StrictModel):
     """Adaptive-critic parameters (see ``nanoctl.control.adaptive_critic``)."""
 
-    n_a: int = Field(10, ge=1, le=1000)
-    n_c: int = Field(10, ge=1, le=1000)
-    alpha_a: float = Field(0.1, ge=0)
-    alpha_c: float = Field(0.01, ge=0)
-    gamma: float = Field(0.5, ge=0, le=1)
-    l1: float = Field(0.1, ge=-1, le=1)
-    Q: float = Field(0.1, ge=0)
-    R: float = Field(0.1, ge=0)
-    mapping: Literal["as_printed", "filtered"] = "as_printed"
-    lam: float = Field(0.5, gt=0)
-    critic_rule: Literal["as_printed", "residual_gradient"] = "as_printed"
-    jbar_weight: float = Field(1.0, ge=0)
-    anti_windup: bool = False
-    kv: float = Field(0.0, ge=0)
+    n_a: int = Field(10, ge=1, le=1000)  # [-], action NN hidden units, Table 1, paper 5
+    n_c: int = Field(10, ge=1, le=1000)  # [-], critic NN hidden units, Table 1, paper 5
+    alpha_a: float = Field(0.1, ge=0)  # [-], action NN learning rate, Table 1, paper 5
+    alpha_c: float = Field(0.01, ge=0)  # [-], critic NN learning rate, Table 1, paper 5
+    gamma: float = Field(0.5, ge=0, le=1)  # [-], discount factor of the cost-to-go, Table 1, paper 5
+    l1: float = Field(0.1, ge=-1, le=1)  # [-], design gain l_1 of Eq. (28), Table 1, paper 5
+    Q: float = Field(0.1, ge=0)  # [1/(output unit)^2], output-error weight of the cost, Table 1, paper 5
+    R: float = Field(0.1, ge=0)  # [1/(input unit)^2], control weight of the cost, Table 1, paper 5
+    mapping: Literal["as_printed", "filtered"] = "as_printed"  # error mapping: x2 = y + T y' as printed, or the filtered error
+    lam: float = Field(0.5, gt=0)  # [s], filtered-error time constant (mapping = filtered only)
+    critic_rule: Literal["as_printed", "residual_gradient"] = "as_printed"  # critic update: Eq. (24) as printed, or the residual gradient
+    jbar_weight: float = Field(1.0, ge=0)  # [-], weight of J-bar in Eq. (28), 1 as printed
+    anti_windup: bool = False  # stop the action NN learning while the input saturates
+    kv: float = Field(0.0, ge=0)  # [input unit / error unit], fixed feedback -kv e_n beside the action NN (0 as printed)
     bounded: bool = True  # apply the experiment's torque bound (False: the paper's unbounded actuator)
-    v_scale: float = Field(1.0, gt=0)
+    v_scale: float = Field(1.0, gt=0)  # [-], fixed random input weights V ~ U(-v_scale, v_scale)
 
 
 class ObserverSettings(StrictModel):
     """NN observer parameters (see ``nanoctl.observers.nn_observer``)."""
 
-    kind: Literal["as_printed", "residual"] = "as_printed"
-    n_o: int = Field(5, ge=1, le=1000)
-    alpha_o: float = Field(0.8, ge=0)
-    l2: float = 0.5
-    L1: float = Field(0.8, gt=0, lt=2)
-    L2: float = Field(0.4, gt=0, lt=4)
-    b0: float = 1.0
-    v_scale: float = Field(1.0, gt=0)
+    kind: Literal["as_printed", "residual"] = "as_printed"  # observer: Eq. (52) as printed, or the residual alpha-beta observer
+    n_o: int = Field(5, ge=1, le=1000)  # [-], observer NN hidden units, Table 1, paper 5
+    alpha_o: float = Field(0.8, ge=0)  # [-], observer NN learning rate, Table 1, paper 5
+    l2: float = 0.5  # [-], design gain l_2 of Eq. (52), Table 1, paper 5
+    L1: float = Field(0.8, gt=0, lt=2)  # [-], position injection gain (kind = residual; 0 < L1 < 2)
+    L2: float = Field(0.4, gt=0, lt=4)  # [-], velocity injection gain (kind = residual; 0 < L2 < 4 - 2 L1)
+    b0: float = 1.0  # [(unit of y'') / (unit of u)], nominal input gain (kind = residual)
+    v_scale: float = Field(1.0, gt=0)  # [-], fixed random input weights V ~ U(-v_scale, v_scale)
 
 
 def trial_streams(seed: int, trials: int) -> list[tuple[np.random.Generator, np.random.Generator]]:

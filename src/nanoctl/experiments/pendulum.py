@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -66,8 +66,8 @@ WORKING = dict(mapping="filtered", lam=0.5, alpha_a=1.0, critic_rule="residual_g
 class Config(StrictModel):
     """Configuration of the pendulum experiment (defaults: Sec. V.A and Table 1, paper 5, plus stated choices)."""
 
-    trials: int = Field(100, ge=1, le=100000)
-    duration_s: float = Field(20.0, gt=0)
+    trials: int = Field(100, ge=1, le=100000)  # [-], Monte Carlo trials per controller (own noise and NN seeds each)
+    duration_s: float = Field(20.0, gt=0)  # [s], length of each closed-loop run
     dt: float = Field(0.05, gt=0)  # [s], Sec. V.A, paper 5
     substeps: int = Field(2, ge=1, le=1000)  # RK4 steps per sample; halving the step changes theta by < 1e-6 rad (test)
     m: float = Field(1.0 / 3.0, gt=0)  # [kg], Sec. V.A, paper 5
@@ -75,14 +75,14 @@ class Config(StrictModel):
     noise_bound: float = Field(0.02, ge=0)  # [rad/s], Sec. V.A, paper 5 (d_m)
     torque_bound: float = Field(5.0, ge=0)  # [N m], 0 = no bound
     torque_sweep: list[float] = [2.0, 5.0, 10.0, 0.0]  # [N m], 0 = no bound
-    sweep_trials: int = Field(20, ge=1)
-    success_tol_rad: float = Field(0.05, gt=0)
-    hold_s: float = Field(2.0, ge=0)
-    state_feedback: CriticSettings = CriticSettings(**WORKING)
-    state_feedback_as_printed: CriticSettings = CriticSettings(bounded=False)
-    observer: ObserverSettings = ObserverSettings(kind="residual", alpha_o=0.01)
-    observer_as_printed: ObserverSettings = ObserverSettings()
-    optimum_max_iter: int = Field(200, ge=1)
+    sweep_trials: int = Field(20, ge=1)  # [-], trials per controller and bound in the torque sweep and the ablation
+    success_tol_rad: float = Field(0.05, gt=0)  # [rad], |theta| band for success (held for hold_s until the end)
+    hold_s: float = Field(2.0, ge=0)  # [s], time inside the band at the end that counts as a success
+    state_feedback: CriticSettings = CriticSettings(**WORKING)  # working adaptive critic (state feedback)
+    state_feedback_as_printed: CriticSettings = CriticSettings(bounded=False)  # the scheme of paper 5 exactly as printed
+    observer: ObserverSettings = ObserverSettings(kind="residual", alpha_o=0.01)  # working NN observer (output feedback)
+    observer_as_printed: ObserverSettings = ObserverSettings()  # the observer of Eq. (52), paper 5, as printed
+    optimum_max_iter: int = Field(200, ge=1)  # [-], iteration cap of the iLQR optimum (the cost baseline)
     workers: int = Field(2, ge=1, le=64)  # threads for independent trials (results do not depend on it)
 
 
@@ -427,7 +427,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
 class SimConfig(Config):
     """``nanoctl simulate`` with ``experiment = "pendulum"``: one closed loop (the experiment's keys + ``controller``)."""
 
-    controller: str = "state_feedback"
+    controller: Literal["state_feedback", "output_feedback", "state_feedback_as_printed", "output_feedback_as_printed",
+                        "lqr", "zero_control"] = "state_feedback"  # controller of the one closed loop (not the optimum)
 
 
 def simulate_one(data: dict, out: Path, *, seed: int, progress) -> dict[str, Any]:

@@ -18,7 +18,12 @@ configured closed loop for ``nanoctl simulate``.
 :func:`run_experiment` resolves the configuration (defaults, then ``--quick``,
 then ``--set``), validates it, runs, and writes ``summary.json`` with the seed,
 the resolved configuration and the package version. A run that fails midway
-still writes its summary with ``status = "failed"`` and the message.
+still writes its summary with ``status = "failed"`` and the message; one stopped by
+Ctrl-C or SIGTERM writes ``status = "interrupted"`` and re-raises. A rerun into the
+same folder first removes what an earlier run left there.
+
+:func:`check_budget` estimates the memory and time a configuration needs and
+refuses, before anything runs, one that cannot finish.
 """
 
 from __future__ import annotations
@@ -27,6 +32,9 @@ import importlib
 import importlib.util
 import json
 import math
+import os
+import shutil
+import sys
 import time
 import traceback
 from pathlib import Path
@@ -40,7 +48,7 @@ from nanoctl.config import apply_overrides, validate
 from nanoctl.errors import ConfigError, NanoctlError
 
 __all__ = ["EXPERIMENTS", "available", "load", "claim", "run_experiment", "to_jsonable", "Progress",
-           "resolve_config", "overrides_for"]
+           "resolve_config", "overrides_for", "check_budget", "is_interrupt", "interrupt_requested", "clear_stale"]
 
 # name -> module; only those whose module exists are listed (see `available`).
 EXPERIMENTS: dict[str, str] = {
@@ -61,7 +69,10 @@ def available() -> list[str]:
 def load(name: str) -> ModuleType:
     """Import an experiment module by name; unknown names are a :class:`ConfigError`."""
     if name not in available():
-        raise ConfigError(f"unknown experiment '{name}'; available: {', '.join(available())}.")
+        from nanoctl.config import suggest
+
+        raise ConfigError(f"unknown experiment {name!r}{suggest(str(name), available())}; "
+                          f"available: {', '.join(available())}.")
     return importlib.import_module(EXPERIMENTS[name])
 
 
@@ -90,73 +101,271 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
+# Set by the command line's SIGINT/SIGTERM handler; checked at every progress update and log line, so a
+# run whose code swallowed the KeyboardInterrupt still stops at its next step.
+_INTERRUPT: dict[str, Any] = {"signal": None}
+
+
+def interrupt_requested() -> int | None:
+    """The signal number of a pending Ctrl-C / SIGTERM, or None."""
+    return _INTERRUPT["signal"]
+
+
+def is_interrupt(exc: BaseException | None) -> bool:
+    """Whether ``exc`` is (or was caused by) a KeyboardInterrupt.
+
+    Ctrl-C while numba-compiled code runs surfaces as ``SystemError: CPUDispatcher(...) returned a
+    result with an exception set`` whose ``__cause__``/``__context__`` is the KeyboardInterrupt.
+    """
+    seen = 0
+    while exc is not None and seen < 20:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return False
+
+
+def _check_interrupt() -> None:
+    if _INTERRUPT["signal"] is not None:
+        raise KeyboardInterrupt
+
+
+class _Bar:
+    """A tqdm bar whose ``update`` also notices a pending interrupt."""
+
+    def __init__(self, bar) -> None:
+        self._bar = bar
+
+    def update(self, n: int = 1) -> None:
+        self._bar.update(n)
+        _check_interrupt()
+
+    def close(self) -> None:
+        self._bar.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._bar.close()
+
+    def __getattr__(self, name: str):
+        return getattr(self._bar, name)
+
+
 class Progress:
-    """Progress bars (tqdm) that can be silenced with ``--quiet``."""
+    """Progress bars (tqdm, only when stderr is a terminal) that can be silenced with ``--quiet``."""
 
     def __init__(self, quiet: bool = False) -> None:
         self.quiet = quiet
 
     def bar(self, total: int, desc: str):
-        """A tqdm bar (disabled when quiet); use as a context manager and call ``update(n)``."""
+        """A tqdm bar (disabled when quiet or stderr is not a terminal); a context manager with ``update(n)``."""
         from tqdm import tqdm
 
-        return tqdm(total=total, desc=desc, disable=self.quiet, leave=False, dynamic_ncols=True)
+        tty = hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
+        return _Bar(tqdm(total=total, desc=desc, disable=self.quiet or not tty, leave=False, dynamic_ncols=True))
 
     def log(self, msg: str) -> None:
         """A one-line status message (suppressed when quiet)."""
+        _check_interrupt()
         if not self.quiet:
             print(msg, flush=True)
 
 
-def overrides_for(name: str, overrides: list[str] | tuple[str, ...]) -> list[str]:
+def overrides_for(name: str, overrides: list[str] | tuple[str, ...], sections: Any = ()) -> list[str]:
     """The ``--set`` items that apply to experiment ``name``.
 
     ``NAME.key=value`` applies to experiment NAME only (prefix removed); items prefixed with another
-    experiment's name are skipped; all others apply to every experiment.
+    experiment's name are skipped, unless that name is also one of this experiment's own top-level
+    ``sections`` (``pushing_rl`` has a ``drift`` section: ``drift.speed=...`` is its key); all others
+    apply to every experiment.
     """
     out = []
     for item in overrides:
-        head = item.split("=", 1)[0].split(".", 1)
-        if len(head) == 2 and head[0] in EXPERIMENTS:
+        head = item.split("=", 1)[0].strip().split(".", 1)
+        if len(head) == 2 and head[0] in EXPERIMENTS and head[0] not in sections:
             if head[0] == name:
-                out.append(item.split(".", 1)[1])
+                out.append(item.strip().split(".", 1)[1])
             continue
         out.append(item)
     return out
 
 
-def resolve_config(mod: ModuleType, *, quick: bool, overrides: list[str] | tuple[str, ...]):
-    """Defaults, then ``QUICK`` (if quick), then ``--set`` overrides (see :func:`overrides_for`); validated."""
-    overrides = overrides_for(mod.NAME, overrides)
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def resolve_config(mod: ModuleType, *, quick: bool, overrides: list[str] | tuple[str, ...],
+                   file_data: dict[str, Any] | None = None, budget: bool = True):
+    """Defaults, then ``QUICK`` (if quick), then ``file_data`` (a ``--config`` file), then ``--set`` overrides
+    (see :func:`overrides_for`); validated, and (``budget``) checked by :func:`check_budget`.
+
+    Errors name the experiment: ``pendulum: unknown configuration key 'trails' ... (did you mean 'trials'?)``.
+    """
+    overrides = overrides_for(mod.NAME, overrides, tuple(mod.Config.model_fields))
     data = mod.Config().model_dump(mode="json")
-    if quick:
-        data = apply_overrides(data, [f"{k}={json.dumps(v)}" for k, v in getattr(mod, "QUICK", {}).items()])
-    data = apply_overrides(data, list(overrides))
-    return validate(mod.Config, data)
+    try:
+        if quick:
+            data = apply_overrides(data, [f"{k}={json.dumps(v)}" for k, v in getattr(mod, "QUICK", {}).items()])
+        if file_data:
+            data = _merge(data, file_data)
+        data = apply_overrides(data, list(overrides))
+        cfg = validate(mod.Config, data)
+        if budget:
+            check_budget(mod.NAME, cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"{mod.NAME}: {exc}") from None
+    return cfg
+
+
+# ------------------------------------------------------------------ memory and time before running
+#: Lower bound of the time of one RK4 sub-step of a closed loop (plant, controller, NN updates), measured
+#: on a 2-core machine at 0.5-3 us; a lower bound, so only what certainly cannot finish is refused.
+_STEP_S = 0.2e-6
+#: Longest run accepted [s] and the share of the physical memory one run may plan to use.
+MAX_RUN_S = 24 * 3600.0
+_MEMORY_SHARE = 0.5
+#: Bytes kept per sample of one trajectory (state, input, signals, NN norms: about 32 float64).
+_BYTES_PER_SAMPLE = 32 * 8
+
+
+def _physical_memory() -> float:
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # not POSIX: assume 8 GiB
+        return 8.0 * 2**30
+
+
+def _samples(duration: float, dt: float, dkey: str, tkey: str) -> float:
+    n = duration / dt
+    if not n >= 2:
+        raise ConfigError(f"'{dkey}' = {duration:g} s with '{tkey}' = {dt:g} s gives {n:.3g} samples; "
+                          "at least 2 are needed (make the duration longer or the step shorter).")
+    return n
+
+
+def _work(name: str, cfg: Any, *, single: bool) -> tuple[float, float, float]:
+    """(samples of the longest trajectory, RK4 sub-steps in all, bytes besides the trajectories)."""
+    if name in ("pendulum", "two_link"):
+        n = _samples(cfg.duration_s, cfg.dt, "duration_s", "dt")
+        steps = n * cfg.substeps
+        if single:
+            return n, steps, 0.0
+        runs = 6 * cfg.trials + 3 * 2 * cfg.optimum_max_iter
+        if name == "pendulum":
+            runs += 4 * len(cfg.torque_sweep) * cfg.sweep_trials + 7 * cfg.sweep_trials
+        return n, steps * runs, 0.0
+    if name == "pickup":
+        n = _samples(cfg.sim.duration, cfg.sim.sample_time, "sim.duration", "sim.sample_time")
+        runs = 1 if single else len(cfg.controllers) * cfg.sim.seeds + (40 * cfg.sensitivity.seeds
+                                                                         if cfg.sensitivity.enabled else 0)
+        return n, n * cfg.sim.substeps * runs, 0.0
+    if name == "pushing":
+        total = cfg.control.pre_s + cfg.sim.push_length / cfg.sim.speed + cfg.sim.hold_s
+        n = _samples(total, min(cfg.sim.dt, cfg.control.fast_dt), "sim.push_length / sim.speed", "sim.dt")
+        px = float(cfg.drift.image_size) ** 2 * (cfg.drift.n_images + 2) * 16
+        return n, n * cfg.sim.substeps * (len(cfg.cases) + cfg.sim.claim_seeds), px
+    if name == "pushing_rl":
+        total = cfg.sim.pre_s + cfg.sim.push_length / cfg.sim.speed
+        n = _samples(total, cfg.sim.dt, "sim.pre_s + sim.push_length / sim.speed", "sim.dt")
+        runs = len(cfg.cases) + 4 * cfg.monte_carlo.seeds + 8
+        return n, n * cfg.sim.substeps * runs, 0.0
+    if name == "drift":
+        e, pr = cfg.estimation, cfg.prediction
+        frames = _samples(pr.hours * 3600.0, pr.interval_s, "prediction.hours", "prediction.interval_s")
+        mem = 16.0 * max(float(e.image_px) ** 2 * e.n_frames, float(pr.image_px) ** 2 * frames) * 4
+        # an FFT-based step costs about 20 ns per pixel and frame; counted as sub-steps of _STEP_S
+        px_work = (float(e.image_px) ** 2 * e.n_frames * len(e.scenarios) + float(pr.image_px) ** 2 * frames) * 0.1
+        return 0.0, px_work, mem
+    return 0.0, 0.0, 0.0
+
+
+def check_budget(name: str, cfg: Any, *, single: bool = False) -> None:
+    """Refuse a configuration whose estimated memory or time cannot be met, before anything runs.
+
+    The estimate counts samples per trajectory (duration / sample time), RK4 sub-steps over all trials
+    and bytes kept; ``single`` is one closed loop (``nanoctl simulate``). Raises :class:`ConfigError`
+    saying how much, what is allowed and which keys to lower.
+    """
+    n, steps, extra = _work(name, cfg, single=single)
+    mem, have = n * _BYTES_PER_SAMPLE * (1 if single else 2) + extra, _physical_memory()
+    if not mem <= _MEMORY_SHARE * have:
+        raise ConfigError(f"this configuration needs about {mem / 2**30:.3g} GiB ({n:.3g} samples per trajectory), "
+                          f"more than the {_MEMORY_SHARE * have / 2**30:.3g} GiB allowed here (half the memory); "
+                          "shorten the duration, lengthen the sample time or lower the image size.")
+    secs = steps * _STEP_S
+    if not secs <= MAX_RUN_S:
+        raise ConfigError(f"this configuration needs at least {secs / 3600:.3g} h ({steps:.3g} integration steps), "
+                          f"more than the {MAX_RUN_S / 3600:.0f} h allowed; lower the trials/seeds, the duration "
+                          "or raise the sample time.")
 
 
 def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int = 0,
-                   overrides: list[str] | tuple[str, ...] = (), progress: Progress | None = None) -> dict[str, Any]:
-    """Run one experiment, write ``out_root/name/summary.json`` and return the summary."""
+                   overrides: list[str] | tuple[str, ...] = (), progress: Progress | None = None,
+                   cfg: Any = None) -> dict[str, Any]:
+    """Run one experiment, write ``out_root/name/summary.json`` and return the summary.
+
+    ``cfg`` (already resolved) skips :func:`resolve_config`. A KeyboardInterrupt (Ctrl-C, SIGTERM) is
+    recorded as ``status = "interrupted"`` and re-raised.
+    """
     mod = load(name)
-    cfg = resolve_config(mod, quick=quick, overrides=overrides)
+    if cfg is None:
+        cfg = resolve_config(mod, quick=quick, overrides=overrides)
     progress = progress or Progress()
     out = Path(out_root) / name
+    clear_stale(out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"experiment": name, "title": mod.TITLE, "paper": mod.PAPER, "seed": seed, "quick": quick,
             "version": __version__, "config": cfg.model_dump(mode="json")}
     t0 = time.perf_counter()
+    stop: BaseException | None = None
     try:
         summary = mod.run(cfg, out, seed=seed, progress=progress)
         status, message = "ok", ""
+        if _INTERRUPT["signal"] is not None:  # the run swallowed the interrupt
+            raise KeyboardInterrupt
     except NanoctlError as exc:
         summary, status, message = {}, "failed", str(exc)
-    except Exception as exc:  # noqa: BLE001 - a run that fails midway keeps what it had
-        summary, status, message = {}, "failed", f"{type(exc).__name__}: {exc}"
-        (out / "error.txt").write_text(traceback.format_exc())
+    except BaseException as exc:  # noqa: BLE001 - a run that fails midway keeps what it had
+        if is_interrupt(exc) or _INTERRUPT["signal"] is not None:
+            sig = _INTERRUPT["signal"]
+            summary, status = {}, "interrupted"
+            message = f"stopped by {'SIGTERM' if sig == 15 else 'Ctrl-C (SIGINT)'} after " \
+                      f"{time.perf_counter() - t0:.1f} s"
+            stop = exc if isinstance(exc, KeyboardInterrupt) else KeyboardInterrupt()
+        elif isinstance(exc, Exception):
+            summary, status, message = {}, "failed", f"{type(exc).__name__}: {exc}"
+            (out / "error.txt").write_text(traceback.format_exc())
+        else:
+            raise
     meta.update({"status": status, "message": message, "wall_time_s": time.perf_counter() - t0})
     summary = {**meta, **summary}
     summary.setdefault("claims", [])
     with open(out / "summary.json", "w") as fh:
         json.dump(to_jsonable(summary), fh, indent=2, allow_nan=False)
+    if stop is not None:
+        raise stop from None
     return summary
+
+
+#: Files an earlier run of an experiment (or ``nanoctl simulate``) may have left in its folder.
+_STALE = ("summary.json", "error.txt", "trajectory.nc", "trajectory.png")
+
+
+def clear_stale(folder: Path) -> None:
+    """Remove what an earlier run left in ``folder``: the whole folder when it holds a nanoctl
+    ``summary.json`` (it is ours), else only the files named in ``_STALE``."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return
+    if (folder / "summary.json").is_file() and folder.name in EXPERIMENTS:
+        shutil.rmtree(folder)
+        return
+    for f in _STALE:
+        if (folder / f).is_file():
+            (folder / f).unlink()

@@ -65,21 +65,21 @@ PRINTED = dict(Q=1.0, R=2.0, alpha_a=1e-5, alpha_c=1e-4, l1=0.1, bounded=False) 
 class Config(StrictModel):
     """Configuration of the two-link experiment (defaults: Sec. V.B and Table 2, paper 5, plus stated choices)."""
 
-    trials: int = Field(20, ge=1, le=10000)
-    duration_s: float = Field(3.0, gt=0)
+    trials: int = Field(20, ge=1, le=10000)  # [-], Monte Carlo trials per controller (own noise and NN seeds each)
+    duration_s: float = Field(3.0, gt=0)  # [s], length of each closed-loop run
     dt: float = Field(1e-3, gt=0)  # [s], Sec. V.B, paper 5
-    substeps: int = Field(1, ge=1)
+    substeps: int = Field(1, ge=1)  # [-], RK4 steps per sample
     q0_deg: float = 10.0  # [deg], Sec. V.B, paper 5
     disturbance_bound: float = Field(0.1, ge=0)  # [N m], d_m of Table 2, paper 5
     torque_bound: float = Field(100.0, gt=0)  # [N m]
-    settle_band_deg: float = Field(0.2, gt=0)
-    state_feedback: CriticSettings = CriticSettings(**WORKING)
-    state_feedback_as_printed: CriticSettings = CriticSettings(**PRINTED)
-    observer: ObserverSettings = ObserverSettings(kind="residual", alpha_o=0.01, b0=0.0, n_o=5)
+    settle_band_deg: float = Field(0.2, gt=0)  # [deg], joint-angle band for the settling time
+    state_feedback: CriticSettings = CriticSettings(**WORKING)  # working adaptive critic (state feedback)
+    state_feedback_as_printed: CriticSettings = CriticSettings(**PRINTED)  # the scheme of paper 5 exactly as printed
+    observer: ObserverSettings = ObserverSettings(kind="residual", alpha_o=0.01, b0=0.0, n_o=5)  # working NN observer (output feedback)
     observer_as_printed: ObserverSettings = ObserverSettings(alpha_o=0.01, n_o=5, l2=0.5)  # Table 2, paper 5
     pd_kp: float = Field(300.0, ge=0)  # [N m/rad]
     pd_kd: float = Field(60.0, ge=0)  # [N m s/rad]
-    optimum_max_iter: int = Field(40, ge=1)
+    optimum_max_iter: int = Field(40, ge=1)  # [-], iteration cap of each iLQR optimum (the cost baseline)
     reach_zero_terminal_weight: float = Field(1e6, gt=0)  # Qf of the second optimum (arm back at zero at the end)
     workers: int = Field(2, ge=1, le=64)  # threads for independent trials (results do not depend on it)
 
