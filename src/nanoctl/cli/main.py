@@ -53,7 +53,7 @@ def _cmd_config(args: argparse.Namespace) -> int:
     mod = load(args.name)
     title = (f"nanoctl {__version__}: every key of the '{args.name}' experiment ({mod.PAPER}, {mod.TITLE}) with its "
              f"default.\nEdit and run with `nanoctl reproduce {args.name} --config FILE`"
-             + (f" or `nanoctl simulate FILE --out DIR`." if hasattr(mod, "simulate_one") else "."))
+             + (" or `nanoctl simulate FILE --out DIR`." if hasattr(mod, "simulate_one") else "."))
     sys.stdout.write(to_commented_toml(mod.Config, header={"experiment": args.name}, title=title))
     return 0
 
