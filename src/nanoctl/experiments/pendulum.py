@@ -203,8 +203,8 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
         ax[1, 0].set_ylim(-8, 8)  # the printed scheme's divergence would flatten the rest
         ax[1, 0].set_xlabel("t [s]")
         ax[0, 0].set_title(f"Pendulum, {title} (trial 0; as printed dashed, cut where it diverged)")
-        ax[0, 0].legend(fontsize=7)
-        ax[1, 0].legend(fontsize=7)
+        ax[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        ax[1, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         save_figure(fig, out / fname)
         figs.append({"file": fname, "caption": f"Paper 5 Fig. {3 if key == 'state_feedback' else 4} analogue: {title}, "
                      "theta and omega against time, working controller and the scheme as printed."})
@@ -219,7 +219,7 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     ax[2, 0].set_ylabel("|W_c| [1]")
     ax[2, 0].set_xlabel("t [s]")
     ax[0, 0].set_ylim(-50, 50)
-    ax[0, 0].legend(fontsize=7)
+    ax[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     save_figure(fig, out / "learning.png")
     figs.append({"file": "learning.png", "caption": "Critic output J_hat and weight norms, trial 0: the printed critic "
                  "update (24) blows up, the residual-gradient one settles."})
@@ -240,7 +240,7 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     ax[1, 0].set_xlabel("t [s]")
     ax[0, 0].set_xlim(0, min(cfg.duration_s, 8))
     ax[1, 0].set_xlim(0, min(cfg.duration_s, 8))
-    ax[0, 0].legend(fontsize=7)
+    ax[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     save_figure(fig, out / "optimum.png")
     figs.append({"file": "optimum.png", "caption": "The learning controllers against the known-model optimum "
                  f"(|F| <= {cfg.torque_bound:g} N m), first seconds of trial 0."})
@@ -254,7 +254,7 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     ax[0, 0].set_xticks(xs, labels)
     ax[0, 0].set_xlabel("torque bound |F| [N m]")
     ax[0, 0].set_ylabel(f"successes of {cfg.sweep_trials}")
-    ax[0, 0].legend(fontsize=7)
+    ax[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     save_figure(fig, out / "torque_sweep.png")
     figs.append({"file": "torque_sweep.png", "caption": "Successes against the torque bound (no tracking design lifts "
                  "the pendulum at 2 N m < m g l = 4.9 N m: that needs energy pumping)."})

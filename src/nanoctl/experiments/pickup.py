@@ -524,7 +524,7 @@ def _figures(trajs: dict[str, Trajectory], out: Path, D0: float) -> list[dict[st
         ax[0, 0].plot(t_ms, (tr["D_2"] - D0) * 1e9, label="D_2 - D_0")
         ax[0, 0].set_yscale("symlog", linthresh=1.0)
         ax[0, 0].set_ylabel("gap [nm]")
-        ax[0, 0].legend(loc="best")
+        ax[0, 0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
         ax[0, 0].set_title(f"{name}: displacements" + (f" (Fig. {a}, paper 1)" if a else ""))
         ax[1, 0].plot(t_ms, tr["F_ext"] * 1e3, color="C3")
         ax[1, 0].set_ylabel("F_ext [mN]")
@@ -534,19 +534,22 @@ def _figures(trajs: dict[str, Trajectory], out: Path, D0: float) -> list[dict[st
         save_figure(fig, out / f)
         figs.append({"file": f, "caption": f"{name}: D_1, D_2 - D_0 (symlog, nm) and F_ext (mN), seed 0"
                      + (f"; analogue of Figs. {a}-{b}, paper 1" if a else "; our adaptive NN")})
+    from nanoctl.experiments.plotting import legend_outside, line_style
+
     fig, ax = new_figure(2, 1, height=2.4)
-    for name, tr in trajs.items():
-        ax[0, 0].plot(tr.t * 1e3, (tr["D_2"] - D0) * 1e9, label=name)
-        ax[1, 0].plot(tr.t * 1e3, tr["F_ext"] * 1e3, label=name)
+    for i, (name, tr) in enumerate(trajs.items()):  # wider lines first: pd stays visible under critic's
+        ax[0, 0].plot(tr.t * 1e3, (tr["D_2"] - D0) * 1e9, label=name, **line_style(i, len(trajs)))
+        ax[1, 0].plot(tr.t * 1e3, tr["F_ext"] * 1e3, label=name, **line_style(i, len(trajs)))
     ax[0, 0].set_yscale("symlog", linthresh=1.0)
     ax[0, 0].set_ylabel("D_2 - D_0 [nm]")
-    ax[0, 0].legend(loc="best", fontsize=7)
+    legend_outside(ax[0, 0])
     ax[1, 0].set_yscale("symlog", linthresh=1e-3)
     ax[1, 0].set_ylabel("F_ext [mN]")
     ax[1, 0].set_xlabel("t [ms]")
     ax[0, 0].set_title("all controllers, seed 0")
     save_figure(fig, out / "compare_controllers.png")
-    figs.append({"file": "compare_controllers.png", "caption": "D_2 - D_0 and F_ext of every controller (symlog), seed 0"})
+    figs.append({"file": "compare_controllers.png", "caption": "D_2 - D_0 and F_ext of every controller (symlog), "
+                 "seed 0; where two controllers coincide (pd and critic) the wider line shows beneath"})
     return figs
 
 

@@ -472,17 +472,20 @@ def _figure(out: Path, name: str, series: dict[str, np.ndarray], cfg: Config) ->
 def _comparison_figure(out: Path, results: dict[str, dict[str, Any]]) -> str:
     from nanoctl.experiments.plotting import new_figure, save_figure
 
-    fig, ax = new_figure(2, 1, width=7.0, height=2.4)
-    for name, res in results.items():
+    from nanoctl.experiments.plotting import legend_outside, line_style
+
+    fig, ax = new_figure(2, 1, width=8.5, height=2.4)
+    for i, (name, res) in enumerate(results.items()):  # distinct colour + dash for any number of cases
         s = res["series"]
         k = max(1, s["t"].size // 2000)  # decimate further for plotting
-        ax[0, 0].semilogy(s["t"][::k], np.maximum(s["e_xy"][::k], 1e-13) * 1e9, lw=0.8, label=name)
+        st = {**line_style(i, len(results)), "lw": 0.9}
+        ax[0, 0].semilogy(s["t"][::k], np.maximum(s["e_xy"][::k], 1e-13) * 1e9, label=name, **st)
         err = s["particle_error"]
-        ax[1, 0].semilogy(s["t"][::k], np.maximum(err[::k], 1e-13) * 1e9, lw=0.8, label=name)
+        ax[1, 0].semilogy(s["t"][::k], np.maximum(err[::k], 1e-13) * 1e9, label=name, **st)
     ax[0, 0].set_ylabel("|e_xy| [nm]")
     ax[1, 0].set_ylabel("particle path error [nm]")
     ax[1, 0].set_xlabel("t [s]")
-    ax[0, 0].legend(fontsize=6, ncol=3, loc="upper right")
+    legend_outside(ax[0, 0], fontsize=6)
     save_figure(fig, out / "comparison.png")
     return "comparison.png"
 

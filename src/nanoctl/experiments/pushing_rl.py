@@ -544,6 +544,11 @@ def monte_carlo(cfg: Config, *, seed: int, progress=None) -> dict[str, Any]:
 FIG_OF = {"online_rl": "Fig. 5", "traditional_nn": "Fig. 6", "online_rl_no_drift_comp": "Fig. 7"}
 
 
+def _g(v: Any) -> str:
+    """A progress-line number: 4 significant digits, n/a for a missing one."""
+    return "n/a" if v is None else f"{v:.4g}"
+
+
 def _figure(out: Path, name: str, s: dict[str, np.ndarray], k: int) -> str:
     from nanoctl.experiments.plotting import new_figure, save_figure
 
@@ -612,7 +617,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
             Trajectory(t=s["t"][::k], signals={kk: s[kk][::k] for kk in units}, units=units, seed=seed).to_netcdf(
                 out / f"{name}.nc")
             sm = res["summary"]
-            progress.log(f"{name}: cost {sm['cost']}, rmse {sm['tracking_rmse_m']}, zvar {sm['z_force_variation']}")
+            progress.log(f"{name}: cost {_g(sm['cost'])}, rmse {_g(sm['tracking_rmse_m'])} m, "
+                         f"zvar {_g(sm['z_force_variation'])}")
             bar.update(1)
     cases = {n: r["summary"] for n, r in results.items()}
     gains = {n: gain_conditions(cfg, results[n], n) for n in ("online_rl", "online_rl_as_printed") if n in results}

@@ -218,12 +218,12 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
             ax[1, 0].plot(r["t"][:-1], r["U"][:, 0], style, label=f"tau1 {key}")
             ax[1, 0].plot(r["t"][:-1], r["U"][:, 1], style, label=f"tau2 {key}")
         ax[0, 0].axhline(0.0, color="k", lw=0.8, ls="--", label="desired")
-        ax[0, 0].set_ylabel("q [deg]")
-        ax[0, 0].set_ylim(-40, 40)
+        ax[0, 0].set_ylabel("q [deg] (symlog)")
+        ax[0, 0].set_yscale("symlog", linthresh=1.0)  # the as-printed arm falls to ~170 deg, ours stays within 10
         ax[1, 0].set_ylabel("tau [N m]")
         ax[1, 0].set_xlabel("t [s]")
-        ax[0, 0].legend(fontsize=6, ncol=2)
-        ax[1, 0].legend(fontsize=6, ncol=2)
+        ax[0, 0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        ax[1, 0].legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         save_figure(fig, out / fname)
         figs.append({"file": fname, "caption": f"Paper 5 Fig. {num} analogue: joint angles and torques, trial 0 "
                      "(working controller solid, as printed dashed, optimum dotted)."})

@@ -40,6 +40,13 @@ class Trajectory:
         if self.status not in ("ok", "diverged"):
             raise ValueError(f"Trajectory: status must be 'ok' or 'diverged', got {self.status!r}.")
 
+    def __repr__(self) -> str:
+        """One short line: steps, time span, signals with units and shapes, status (never the arrays)."""
+        span = f"t = {self.t[0]:.4g}..{self.t[-1]:.4g} s" if len(self.t) else "empty"
+        sig = ", ".join(f"{k} [{self.units.get(k, '?')}] {tuple(np.shape(v))}" for k, v in self.signals.items())
+        msg = f", message={self.message!r}" if self.message else ""
+        return f"Trajectory({len(self.t)} steps, {span}; {sig}; status={self.status!r}{msg}, seed={self.seed})"
+
     def __getitem__(self, name: str) -> NDArray[np.float64]:
         return self.signals[name]
 
