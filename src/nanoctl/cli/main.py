@@ -125,7 +125,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     summaries: list[dict] = []
     try:
         for n in names:
-            progress.log(f"[nanoctl] {n} ..." + (_FIRST_RUN_NOTE if _first_compile() else ""))
+            progress.log(f"[nanoctl] {n} ..." + (_FIRST_RUN_NOTE if _first_compile(n) else ""))
             s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set, progress=progress,
                                cfg=cfgs[n])
             progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
@@ -154,18 +154,27 @@ def _write_report_quietly(out: Path, summaries: list[dict]) -> None:
         pass
 
 
-_FIRST_RUN_NOTE = " (first run: compiling the numerical kernels once, about 1-2 min; later runs reuse the cache)"
+_FIRST_RUN_NOTE = (" (first run of this code: compiling its numerical kernels once, up to a minute or two; "
+                   "cached for later runs)")
 
 
-def _first_compile() -> bool:
-    """Whether numba's cache of this package's kernels is still empty (the first run compiles them)."""
+def _first_compile(name: str) -> bool:
+    """Whether numba's cache lacks the kernels of a module experiment ``name`` uses (the run compiles them)."""
     try:
         import numba
 
         import nanoctl._jit  # noqa: F401 - sets numba's cache folder
+        from nanoctl.experiments.report import _module_file, experiment_modules
 
         folder = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
-        return folder is not None and (not folder.is_dir() or next(folder.rglob("*.nbi"), None) is None)
+        if folder is None:
+            return False
+        cached = {p.name.split(".", 1)[0] for p in folder.rglob("*.nbi")} if folder.is_dir() else set()
+        for mod in experiment_modules(name):
+            f = _module_file(mod)
+            if f is not None and "@kernel" in f.read_text() and f.stem not in cached:
+                return True
+        return False
     except Exception:  # noqa: BLE001 - only decides whether to print a note
         return False
 
@@ -180,7 +189,7 @@ def _sim_config_class(mod):
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from nanoctl.cli._output import check_out_dir, make_out_dir, remove_if_new
     from nanoctl.config import apply_overrides, load_config_file, validate
-    from nanoctl.experiments.registry import Progress, check_budget, clear_stale, load, to_jsonable
+    from nanoctl.experiments.registry import Progress, check_budget, clear_stale, config_notes, load, to_jsonable
 
     data = apply_overrides(load_config_file(args.config), args.set)
     name = data.pop("experiment", None)
@@ -197,6 +206,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
     created = make_out_dir(out)
     clear_stale(out)
+    if not args.quiet:
+        for note in config_notes(name, cfg):
+            print(f"[nanoctl] note: {note}")
     try:
         summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
     except NanoctlError:

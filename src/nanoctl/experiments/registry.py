@@ -48,7 +48,7 @@ from nanoctl.config import apply_overrides, validate
 from nanoctl.errors import ConfigError, NanoctlError
 
 __all__ = ["EXPERIMENTS", "available", "load", "claim", "run_experiment", "to_jsonable", "Progress",
-           "resolve_config", "overrides_for", "check_budget", "is_interrupt", "interrupt_requested", "clear_stale"]
+           "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale"]
 
 # name -> module; only those whose module exists are listed (see `available`).
 EXPERIMENTS: dict[str, str] = {
@@ -285,6 +285,18 @@ def _work(name: str, cfg: Any, *, single: bool) -> tuple[float, float, float]:
     return 0.0, 0.0, 0.0
 
 
+def config_notes(name: str, cfg: Any) -> list[str]:
+    """Plain-words notes on valid but telling settings (printed at the start, kept in the report's notes)."""
+    notes = []
+    if name == "pendulum":
+        mgl = cfg.m * 9.81 * cfg.l  # the weight's largest moment, Sec. V.A, paper 5: m g l
+        if 0 < cfg.torque_bound < mgl:
+            notes.append(f"torque_bound = {cfg.torque_bound:g} N m is below m g l = {mgl:.3g} N m: no controller "
+                         "here can swing the pendulum up (that needs energy pumping over several swings, which "
+                         "none of the tracking designs of paper 5 does), so 0 successes are the expected result.")
+    return notes
+
+
 def check_budget(name: str, cfg: Any, *, single: bool = False) -> None:
     """Refuse a configuration whose estimated memory or time cannot be met, before anything runs.
 
@@ -322,6 +334,9 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
     out.mkdir(parents=True, exist_ok=True)
     meta = {"experiment": name, "title": mod.TITLE, "paper": mod.PAPER, "seed": seed, "quick": quick,
             "version": __version__, "config": cfg.model_dump(mode="json")}
+    advice = config_notes(name, cfg)
+    for note in advice:
+        progress.log(f"[nanoctl] note: {note}")
     t0 = time.perf_counter()
     stop: BaseException | None = None
     try:
@@ -346,6 +361,8 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
     meta.update({"status": status, "message": message, "wall_time_s": time.perf_counter() - t0})
     summary = {**meta, **summary}
     summary.setdefault("claims", [])
+    if advice:
+        summary["notes"] = advice + list(summary.get("notes", []))
     with open(out / "summary.json", "w") as fh:
         json.dump(to_jsonable(summary), fh, indent=2, allow_nan=False)
     if stop is not None:
