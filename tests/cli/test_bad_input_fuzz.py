@@ -118,7 +118,10 @@ ISSUE_CASES = [
     (["reproduce", "pendulum", "--out", "o", "--set", "observer.l2=.nan"], None, "observer.l2"),
     (["reproduce", "pendulum", "--out", "o", "--set", "torque_sweep=[.nan]"], None, "torque_sweep"),
     (["reproduce", "pendulum", "--out", "o", "--set", "two_link.trials=2"], None, "not being run"),
-    (["reproduce", "pendulum", "--out", "o", "--set", "sweep_trials=1000000000"], None, " h "),
+    (["reproduce", "pendulum", "--out", "o", "--set", "sweep_trials=1000000000"], None, "sweep_trials"),
+    (["reproduce", "pendulum", "--out", "o", "--set", "sweep_trials=100000", "--set", "trials=100000", "--set",
+      "duration_s=20000"], None, " h ("),  # each within its limit, together > 24 h: the time estimate refuses
+    (["reproduce", "drift", "--out", "o", "--set", "prediction.hours=1e6"], None, "GiB"),
     (["reproduce", "pendulum", "--out", "o", "--set", "trails=3"], None, "did you mean 'trials'"),
     (["reproduce", "pendulm", "--out", "o"], None, "did you mean 'pendulum'"),
     (["config", "pendulm"], None, "did you mean 'pendulum'"),

@@ -23,7 +23,7 @@ import os
 import time
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -56,15 +56,15 @@ METHODS = ("ours", "paper", "skimage", "opencv")
 class EstimationCfg(StrictModel):
     """Simulated sequences for the accuracy table."""
 
-    image_px: int = Field(512, ge=64)  # 512 x 512 px frames, Sec. IV, paper 2
+    image_px: int = Field(512, ge=64, le=8192)  # 512 x 512 px frames, Sec. IV, paper 2
     pixel_nm: float = Field(1000.0 / 512, gt=0)  # 1 um^2 in 512 px, Sec. IV, paper 2
-    n_frames: int = Field(8, ge=3)
+    n_frames: int = Field(8, ge=3, le=100000)
     interval_s: float = Field(256.0, gt=0)  # Sec. IV, paper 2
     velocity_nm_s: tuple[float, float] = (0.05, -0.1)  # (y, x), within 0.01-0.5 nm/s, Sec. II, paper 2
     jump_px: tuple[float, float] = (-30.0, 100.0)  # large jump (beyond the +-64 px of Sec. III.B)
     noise_nm: float = Field(0.02, ge=0)
     line_noise_nm: float = Field(0.05, ge=0)
-    scenarios: list[str] = Field(default_factory=lambda: list(SCENARIOS))
+    scenarios: list[Literal[SCENARIOS]] = Field(default_factory=lambda: list(SCENARIOS))  # simulated scenarios to run
 
 
 class RealCfg(StrictModel):
@@ -72,8 +72,8 @@ class RealCfg(StrictModel):
 
     enabled: bool = True
     data_dir: str = ""  # empty: $NANOCTL_AFM_DATA or ../shared/data/afm next to the repository
-    max_frames: int = Field(64, ge=2)
-    closure_k: int = Field(5, ge=2)
+    max_frames: int = Field(64, ge=2, le=100000)
+    closure_k: int = Field(5, ge=2, le=100000)
 
 
 class PredictionCfg(StrictModel):
@@ -81,13 +81,13 @@ class PredictionCfg(StrictModel):
 
     hours: float = Field(8.0, gt=0)  # Sec. IV, paper 2
     interval_s: float = Field(256.0, gt=0)  # Sec. IV, paper 2
-    image_px: int = Field(256, ge=64)
+    image_px: int = Field(256, ge=64, le=8192)
     pixel_nm: float = Field(1000.0 / 512, gt=0)
     velocity_nm_s: tuple[float, float] = (0.03, 0.1)  # (y, x) mean velocity, within the paper's range
     amplitude_nm_s: float = Field(0.05, ge=0)  # slow velocity change (4 h period; our choice)
     period_s: float = Field(4 * 3600.0, gt=0)
-    nn_max_nfev: int = Field(50, ge=2)
-    nn_max_nfev_online: int = Field(3, ge=1)
+    nn_max_nfev: int = Field(50, ge=2, le=100000)
+    nn_max_nfev_online: int = Field(3, ge=1, le=100000)
 
 
 class Config(StrictModel):

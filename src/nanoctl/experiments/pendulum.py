@@ -75,14 +75,14 @@ class Config(StrictModel):
     noise_bound: float = Field(0.02, ge=0)  # [rad/s], Sec. V.A, paper 5 (d_m)
     torque_bound: float = Field(5.0, ge=0)  # [N m], 0 = no bound
     torque_sweep: list[float] = [2.0, 5.0, 10.0, 0.0]  # [N m], 0 = no bound
-    sweep_trials: int = Field(20, ge=1)  # [-], trials per controller and bound in the torque sweep and the ablation
+    sweep_trials: int = Field(20, ge=1, le=100000)  # [-], trials per controller and bound in the torque sweep and the ablation
     success_tol_rad: float = Field(0.05, gt=0)  # [rad], |theta| band for success (held for hold_s until the end)
     hold_s: float = Field(2.0, ge=0)  # [s], time inside the band at the end that counts as a success
     state_feedback: CriticSettings = CriticSettings(**WORKING)  # working adaptive critic (state feedback)
     state_feedback_as_printed: CriticSettings = CriticSettings(bounded=False)  # the scheme of paper 5 exactly as printed
     observer: ObserverSettings = ObserverSettings(kind="residual", alpha_o=0.01)  # working NN observer (output feedback)
     observer_as_printed: ObserverSettings = ObserverSettings()  # the observer of Eq. (52), paper 5, as printed
-    optimum_max_iter: int = Field(200, ge=1)  # [-], iteration cap of the iLQR optimum (the cost baseline)
+    optimum_max_iter: int = Field(200, ge=1, le=100000)  # [-], iteration cap of the iLQR optimum (the cost baseline)
     workers: int = Field(2, ge=1, le=64)  # threads for independent trials (results do not depend on it)
 
 

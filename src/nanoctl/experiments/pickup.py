@@ -90,10 +90,10 @@ class SimCfg(StrictModel):
 
     duration: float = Field(3.2e-3, gt=0)  # [s], Sec. VI, paper 1 (t_f = 3.2 ms)
     sample_time: float = Field(1e-6, gt=0)  # [s], controller sample, our choice
-    substeps: int = Field(10, ge=1)  # RK4 sub-steps per sample (h = 0.1 us)
+    substeps: int = Field(10, ge=1, le=100000)  # RK4 sub-steps per sample (h = 0.1 us)
     noise_variance: float = Field(1e-9, ge=0)  # [N^2], Sec. VI, paper 1, on (4.1) and (4.2)
     noise_sample_time: float = Field(1e-6, gt=0)  # [s], force noise held this long (rounded to sub-steps), our choice
-    seeds: int = Field(5, ge=1)  # seeds per controller (mean and spread)
+    seeds: int = Field(5, ge=1, le=100000)  # seeds per controller (mean and spread)
 
 
 class CostCfg(StrictModel):
@@ -138,8 +138,8 @@ class CriticCfg(StrictModel):
     Lambda: float = Field(1e-3, ge=0)
     kv: float = Field(5.0, ge=0)
     k1: float = 0.8  # Sec. VI, paper 1
-    n_action: int = Field(10, ge=1)
-    n_critic: int = Field(5, ge=1)
+    n_action: int = Field(10, ge=1, le=100000)
+    n_critic: int = Field(5, ge=1, le=100000)
     action_rate: float = Field(1.0, gt=0)
     critic_rate: float = Field(1.0, gt=0)
     input_scale: float = Field(1.0, gt=0)
@@ -169,7 +169,7 @@ class SensitivityCfg(StrictModel):
     """The sensitivity study over the unstated choices."""
 
     enabled: bool = True
-    seeds: int = Field(2, ge=1)
+    seeds: int = Field(2, ge=1, le=100000)
 
 
 class Config(StrictModel):

@@ -68,7 +68,7 @@ CASE_NAMES = ("pd_flat", "pd_rough", "nn_flat", "nn_rough", "nn_drift_uncompensa
 
 class SimCfg(StrictModel):
     dt: float = Field(1e-5, gt=0)  # [s], sample time T of Sec. VI, paper 4 (see the step check)
-    substeps: int = Field(1, ge=1)  # RK4 steps per sample: fastest closed-loop mode ~1.6e3 rad/s, |lambda h| ~ 0.02
+    substeps: int = Field(1, ge=1, le=100000)  # RK4 steps per sample: fastest closed-loop mode ~1.6e3 rad/s, |lambda h| ~ 0.02
     push_length: float = Field(1000e-9, gt=0)  # [m], A to B: our choice (paper gives none): 1 s at 1000 nm/s
     speed: float = Field(1000e-9, gt=0)  # [m/s], Sec. VII, paper 3
     hold_s: float = Field(0.2, ge=0)  # [s], time at B after the push: our choice
@@ -77,8 +77,8 @@ class SimCfg(StrictModel):
     settle_s: float = Field(0.4, ge=0)  # [s], metrics after this (the paper's 0.4 s claim)
     band_m: float = Field(1e-9, gt=0)  # [m], convergence band: the ~1 nm AFM resolution of Sec. V, paper 3
     disturbance: bool = True  # bounded uniform d, |d| <= d_N (Table 1, paper 4)
-    record_every: int = Field(10, ge=1)  # decimation of the saved trajectories
-    claim_seeds: int = Field(5, ge=1)  # seeds of nn_rough for the convergence claim (the NN's V is random)
+    record_every: int = Field(10, ge=1, le=100000)  # decimation of the saved trajectories
+    claim_seeds: int = Field(5, ge=1, le=100000)  # seeds of nn_rough for the convergence claim (the NN's V is random)
 
 
 class SurfaceCfg(StrictModel):
@@ -111,7 +111,7 @@ class ControlCfg(StrictModel):
     kv_ratio: float = Field(10.0, gt=0)  # r-loop pole / Lambda: our choice
     k_f: float = Field(1.0, ge=0)  # [-], z force-loop gain: our choice
     learning_rate: float = Field(0.1, ge=0)  # F, Table 1, paper 4
-    n_hidden: int = Field(20, ge=1)  # Table 1, paper 4
+    n_hidden: int = Field(20, ge=1, le=100000)  # Table 1, paper 4
     zeta_d: float = Field(12.77e-9, gt=0)  # [m], Sec. VII, paper 3
     input_scale: tuple[float, float, float] = (1e-6, 1e-6, 1e-6)  # [m], NN input scaling (Deviation in nn_force)
 
@@ -119,9 +119,9 @@ class ControlCfg(StrictModel):
 class DriftCfg(StrictModel):
     velocity: tuple[float, float] = (0.1e-9, 0.1e-9)  # [m/s], (x, y): 0.1 nm/s (Fig. 9, paper 3) per axis
     image_interval_s: float = Field(256.0, gt=0)  # [s], Sec. II, paper 3
-    n_images: int = Field(2, ge=2)  # images before the push: the reference (A, B planned on it) ... the last at t=0
+    n_images: int = Field(2, ge=2, le=100000)  # images before the push: the reference (A, B planned on it) ... the last at t=0
     measurement_noise: float = Field(0.3e-9, ge=0)  # [m], std of each drift measurement (compensator case)
-    image_size: int = Field(256, ge=64)  # [px], simulated scans of the images case (1 nm pixels)
+    image_size: int = Field(256, ge=64, le=8192)  # [px], simulated scans of the images case (1 nm pixels)
 
     @property
     def drift_age_s(self) -> float:
@@ -135,7 +135,7 @@ class Config(StrictModel):
     plant: PlantCfg = PlantCfg()
     control: ControlCfg = ControlCfg()
     drift: DriftCfg = DriftCfg()
-    cases: list[str] = list(CASE_NAMES)
+    cases: list[Literal[CASE_NAMES]] = list(CASE_NAMES)  # cases to run (names as in the report)
 
 
 QUICK = {"sim.push_length": 300e-9, "sim.hold_s": 0.05, "sim.settle_s": 0.2, "sim.dt": 2e-5, "sim.claim_seeds": 2,

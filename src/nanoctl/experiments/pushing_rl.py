@@ -56,7 +56,7 @@ import math
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -94,7 +94,7 @@ PAPER_COST = {"online_rl": 377.75, "traditional_nn": 468.02}  # Sec. VI, paper 4
 
 class SimCfg(StrictModel):
     dt: float = Field(1e-5, gt=0)  # [s], sample time T, Sec. VI, paper 4
-    substeps: int = Field(1, ge=1)  # RK4 steps per sample (as the pushing experiment)
+    substeps: int = Field(1, ge=1, le=100000)  # RK4 steps per sample (as the pushing experiment)
     speed: float = Field(1000e-9, gt=0)  # [m/s], Sec. VI, paper 4
     push_length: float = Field(1000e-9, gt=0)  # [m], our choice (1 s at 1000 nm/s)
     direction_from_y_deg: float = 30.0  # [deg], Sec. VI, paper 4 (60 deg from x)
@@ -102,7 +102,7 @@ class SimCfg(StrictModel):
     settle_s: float = Field(0.2, ge=0)  # [s] into the push, metrics after this: our choice
     disturbance_bound: float = Field(1e-10, ge=0)  # [m], d_m, Table 1, paper 4 (uniform, on tau)
     x_bound: float = Field(1e-3, gt=0)  # [m, m/s], divergence bound of the loop
-    record_every: int = Field(10, ge=1)  # decimation of saved trajectories and figures
+    record_every: int = Field(10, ge=1, le=100000)  # decimation of saved trajectories and figures
 
 
 class PlantCfg(StrictModel):
@@ -125,8 +125,8 @@ class SurfaceCfg(StrictModel):
 class OnlineCfg(StrictModel):
     """Adaptive critic settings (Table 1, paper 4 by default = as printed)."""
 
-    n_a: int = Field(20, ge=1)  # Table 1, paper 4
-    n_c: int = Field(20, ge=1)  # Table 1, paper 4
+    n_a: int = Field(20, ge=1, le=100000)  # Table 1, paper 4
+    n_c: int = Field(20, ge=1, le=100000)  # Table 1, paper 4
     alpha_a: float = Field(1e-8, ge=0)  # Table 1, paper 4
     alpha_c: float = Field(1e-8, ge=0)  # Table 1, paper 4
     gamma: float = Field(0.5, ge=0, le=1)  # Table 1, paper 4
@@ -172,7 +172,7 @@ class TraditionalCfg(StrictModel):
     kv_ratio: float = Field(10.0, gt=0)  # decade rule only
     learning_rate: float = Field(0.1, ge=0)  # decade rule only
     k_f: float = Field(1.0, ge=0)  # [-], z force-loop gain (pushing experiment)
-    n_hidden: int = Field(20, ge=1)  # n_a, Table 1, paper 4
+    n_hidden: int = Field(20, ge=1, le=100000)  # n_a, Table 1, paper 4
     input_scale: float = Field(1e-6, gt=0)  # [m], NN input scaling (Deviation in nn_force)
 
 
@@ -189,7 +189,7 @@ class DriftCfg(StrictModel):
 
 
 class MonteCarloCfg(StrictModel):
-    seeds: int = Field(20, ge=0)  # >= 20 (issue); 0 = skip
+    seeds: int = Field(20, ge=0, le=100000)  # >= 20 (issue); 0 = skip
     workers: int = Field(2, ge=1, le=64)  # threads (the kernels release the GIL); results do not depend on it
 
 
@@ -217,7 +217,7 @@ class Config(StrictModel):
     drift: DriftCfg = DriftCfg()
     monte_carlo: MonteCarloCfg = MonteCarloCfg()
     ablation: bool = True  # run the ABLATION rows (online_rl, drift compensated, the run's seed)
-    cases: list[str] = list(CASES)
+    cases: list[Literal[CASES]] = list(CASES)  # cases to run (names as in the report)
 
 
 QUICK = {"sim.push_length": 200e-9, "sim.pre_s": 0.05, "sim.settle_s": 0.05, "monte_carlo.seeds": 3}

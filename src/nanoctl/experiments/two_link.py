@@ -68,7 +68,7 @@ class Config(StrictModel):
     trials: int = Field(20, ge=1, le=10000)  # [-], Monte Carlo trials per controller (own noise and NN seeds each)
     duration_s: float = Field(3.0, gt=0)  # [s], length of each closed-loop run
     dt: float = Field(1e-3, gt=0)  # [s], Sec. V.B, paper 5
-    substeps: int = Field(1, ge=1)  # [-], RK4 steps per sample
+    substeps: int = Field(1, ge=1, le=100000)  # [-], RK4 steps per sample
     q0_deg: float = 10.0  # [deg], Sec. V.B, paper 5
     disturbance_bound: float = Field(0.1, ge=0)  # [N m], d_m of Table 2, paper 5
     torque_bound: float = Field(100.0, gt=0)  # [N m]
@@ -79,7 +79,7 @@ class Config(StrictModel):
     observer_as_printed: ObserverSettings = ObserverSettings(alpha_o=0.01, n_o=5, l2=0.5)  # Table 2, paper 5
     pd_kp: float = Field(300.0, ge=0)  # [N m/rad]
     pd_kd: float = Field(60.0, ge=0)  # [N m s/rad]
-    optimum_max_iter: int = Field(40, ge=1)  # [-], iteration cap of each iLQR optimum (the cost baseline)
+    optimum_max_iter: int = Field(40, ge=1, le=100000)  # [-], iteration cap of each iLQR optimum (the cost baseline)
     reach_zero_terminal_weight: float = Field(1e6, gt=0)  # Qf of the second optimum (arm back at zero at the end)
     workers: int = Field(2, ge=1, le=64)  # threads for independent trials (results do not depend on it)
 
