@@ -43,6 +43,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
         for name, mod in mods:
             for k, v in getattr(mod, what, {}).items():
                 print(f"  {name + ':' + k:<36} {v}")
+    print("settings: `nanoctl config NAME` prints every key of an experiment with its default, unit and meaning;")
+    print("          change them with `--set KEY=VALUE` or `--config FILE` (see `nanoctl reproduce --help`).")
     return 0
 
 
