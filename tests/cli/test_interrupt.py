@@ -46,7 +46,7 @@ def _interrupt(tmp_path: Path, wait_for: str, sig: int, delay: float):
 POINTS = [("[nanoctl] pendulum ...", 1.0, signal.SIGINT, "pendulum"),
           ("[pendulum] iLQR optimum", 0.05, signal.SIGINT, "pendulum"),
           ("[pendulum] iLQR optimum", 0.4, signal.SIGTERM, "pendulum"),
-          ("[nanoctl] two_link ...", 0.1, signal.SIGINT, "two_link")]
+          ("[nanoctl] two_link ...", 0.1, signal.SIGINT, "two_link")]  # its trials (compiling, first time) in threads
 
 
 @pytest.mark.slow

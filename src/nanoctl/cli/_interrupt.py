@@ -2,9 +2,11 @@
 
 :func:`handle_signals` installs handlers (main thread only) that record the
 signal for :mod:`nanoctl.experiments.registry` (which checks it at every
-progress step) and raise :class:`KeyboardInterrupt` in the main thread. A
-second signal while the first is handled ends the process at once. Exit
-status: 130 for SIGINT, 143 for SIGTERM (128 + signal number).
+progress step) and raise :class:`KeyboardInterrupt` in the main thread. When
+the main thread cannot stop in time (it waits for worker threads still inside
+compiled code or numba's compiler), a watchdog writes the interrupted
+experiment's summary and ends the process after ``GRACE_S``. A second signal
+ends it at once. Exit status: 130 for SIGINT, 143 for SIGTERM (128 + signal).
 """
 
 from __future__ import annotations
@@ -16,7 +18,40 @@ import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["handle_signals", "exit_status"]
+__all__ = ["handle_signals", "exit_status", "claim_exit", "GRACE_S"]
+
+#: Seconds the main thread gets to stop by itself before the watchdog ends the process.
+GRACE_S = 1.2
+_WATCHDOG: dict[str, threading.Timer | None] = {"timer": None}
+
+
+_EXIT_LOCK = threading.Lock()
+_EXITING = {"claimed": False}
+
+
+def claim_exit() -> bool:
+    """True for the first caller only: the one path (main thread or watchdog) that reports and exits."""
+    with _EXIT_LOCK:
+        if _EXITING["claimed"]:
+            return False
+        _EXITING["claimed"] = True
+        return True
+
+
+def _force_exit(signum: int) -> None:
+    from nanoctl.experiments.registry import write_interrupted_summary
+
+    if not claim_exit():
+        return
+
+    with contextlib.suppress(Exception):
+        write_interrupted_summary()
+    with contextlib.suppress(Exception):
+        sys.stderr.write(f"nanoctl: interrupted ({'SIGTERM' if signum == signal.SIGTERM else 'Ctrl-C'}); "
+                         "the stopped experiment's summary says status: interrupted\n")
+        sys.stderr.flush()
+        sys.stdout.flush()
+    os._exit(128 + signum)
 
 
 def exit_status() -> int:
@@ -35,6 +70,10 @@ def _handler(signum, frame) -> None:  # noqa: ARG001 - the signal module's signa
             sys.stderr.flush()
         os._exit(128 + signum)
     registry._INTERRUPT["signal"] = signum
+    timer = threading.Timer(GRACE_S, _force_exit, args=(signum,))
+    timer.daemon = True
+    _WATCHDOG["timer"] = timer
+    timer.start()
     raise KeyboardInterrupt
 
 
@@ -44,6 +83,7 @@ def handle_signals() -> Iterator[None]:
     from nanoctl.experiments import registry
 
     registry._INTERRUPT["signal"] = None
+    _EXITING["claimed"] = False
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -53,5 +93,9 @@ def handle_signals() -> Iterator[None]:
     try:
         yield
     finally:
+        timer = _WATCHDOG["timer"]
+        if timer is not None:
+            timer.cancel()  # an in-process caller (tests) must never be ended later
+            _WATCHDOG["timer"] = None
         for s, h in old.items():
             signal.signal(s, h)

@@ -290,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     Run from the command line (``argv`` None), an interrupt ends the process at once after its one line,
     without waiting for worker threads still inside compiled code.
     """
-    from nanoctl.cli._interrupt import exit_status, handle_signals
+    from nanoctl.cli._interrupt import claim_exit, exit_status, handle_signals
     from nanoctl.experiments.registry import is_interrupt
 
     parser = build_parser()
@@ -306,6 +306,10 @@ def main(argv: list[str] | None = None) -> int:
         except BaseException as exc:
             if not is_interrupt(exc):
                 raise
+            if not claim_exit():  # the watchdog is already reporting and ending the process
+                import time
+
+                time.sleep(10)
             code = exit_status()
             sys.stderr.write(f"nanoctl: interrupted ({'SIGTERM' if code == 143 else 'Ctrl-C'}); "
                              "the stopped experiment's summary says status: interrupted\n")

@@ -35,6 +35,7 @@ import math
 import os
 import shutil
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -48,7 +49,8 @@ from nanoctl.config import apply_overrides, validate
 from nanoctl.errors import ConfigError, NanoctlError
 
 __all__ = ["EXPERIMENTS", "available", "load", "claim", "run_experiment", "to_jsonable", "Progress",
-           "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale"]
+           "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale",
+           "write_interrupted_summary"]
 
 # name -> module; only those whose module exists are listed (see `available`).
 EXPERIMENTS: dict[str, str] = {
@@ -338,7 +340,8 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
     for note in advice:
         progress.log(f"[nanoctl] note: {note}")
     t0 = time.perf_counter()
-    stop: BaseException | None = None
+    running = {"meta": meta, "out": out, "t0": t0, "advice": advice, "written": False}
+    _RUNNING["run"] = running
     try:
         summary = mod.run(cfg, out, seed=seed, progress=progress)
         status, message = "ok", ""
@@ -348,26 +351,48 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
         summary, status, message = {}, "failed", str(exc)
     except BaseException as exc:  # noqa: BLE001 - a run that fails midway keeps what it had
         if is_interrupt(exc) or _INTERRUPT["signal"] is not None:
-            sig = _INTERRUPT["signal"]
-            summary, status = {}, "interrupted"
-            message = f"stopped by {'SIGTERM' if sig == 15 else 'Ctrl-C (SIGINT)'} after " \
-                      f"{time.perf_counter() - t0:.1f} s"
-            stop = exc if isinstance(exc, KeyboardInterrupt) else KeyboardInterrupt()
-        elif isinstance(exc, Exception):
-            summary, status, message = {}, "failed", f"{type(exc).__name__}: {exc}"
-            (out / "error.txt").write_text(traceback.format_exc())
-        else:
+            write_interrupted_summary()
+            raise (exc if isinstance(exc, KeyboardInterrupt) else KeyboardInterrupt()) from None
+        if not isinstance(exc, Exception):
             raise
+        summary, status, message = {}, "failed", f"{type(exc).__name__}: {exc}"
+        (out / "error.txt").write_text(traceback.format_exc())
+    finally:
+        if not running["written"]:  # done (or failed): the interrupt path has nothing left to write for it
+            _RUNNING["run"] = None
     meta.update({"status": status, "message": message, "wall_time_s": time.perf_counter() - t0})
+    return _write_summary(out, meta, summary, advice)
+
+
+def _write_summary(out: Path, meta: dict[str, Any], summary: dict[str, Any], advice: list[str]) -> dict[str, Any]:
     summary = {**meta, **summary}
     summary.setdefault("claims", [])
     if advice:
         summary["notes"] = advice + list(summary.get("notes", []))
-    with open(out / "summary.json", "w") as fh:
+    tmp = out / ".summary.json.tmp"
+    with open(tmp, "w") as fh:
         json.dump(to_jsonable(summary), fh, indent=2, allow_nan=False)
-    if stop is not None:
-        raise stop from None
+    os.replace(tmp, out / "summary.json")  # never a half-written summary, even when the process is ended
     return summary
+
+
+# The experiment being run (for the interrupt path, which may have to write its summary from another thread).
+_RUNNING: dict[str, Any] = {"run": None}
+_SUMMARY_LOCK = threading.Lock()
+
+
+def write_interrupted_summary() -> None:
+    """Write ``status = "interrupted"`` for the experiment being run (once; safe from any thread)."""
+    with _SUMMARY_LOCK:
+        run = _RUNNING.get("run")
+        if run is None or run["written"]:
+            return
+        run["written"] = True
+        sig = _INTERRUPT["signal"]
+        meta = {**run["meta"], "status": "interrupted", "wall_time_s": time.perf_counter() - run["t0"],
+                "message": f"stopped by {'SIGTERM' if sig == 15 else 'Ctrl-C (SIGINT)'} after "
+                           f"{time.perf_counter() - run['t0']:.1f} s"}
+        _write_summary(run["out"], meta, {}, run["advice"])
 
 
 #: Files an earlier run of an experiment (or ``nanoctl simulate``) may have left in its folder.
