@@ -90,6 +90,16 @@ def handle_signals() -> Iterator[None]:
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for s in old:
         signal.signal(s, _handler)
+    old_hook = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        # The KeyboardInterrupt landed in a weakref/GC callback, where Python only prints it: stay quiet,
+        # the recorded signal still stops the run at its next step (or the watchdog does).
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            return
+        old_hook(unraisable)
+
+    sys.unraisablehook = hook
     try:
         yield
     finally:
@@ -97,5 +107,6 @@ def handle_signals() -> Iterator[None]:
         if timer is not None:
             timer.cancel()  # an in-process caller (tests) must never be ended later
             _WATCHDOG["timer"] = None
+        sys.unraisablehook = old_hook
         for s, h in old.items():
             signal.signal(s, h)

@@ -105,7 +105,8 @@ def _present_summaries(out: Path, ran: list[dict]) -> list[dict]:
             except (OSError, ValueError):
                 continue
             if isinstance(s, dict) and s.get("experiment") == name and "paper" in s:
-                have[name] = {**s, "from_earlier_run": True}
+                # an interrupted summary is this run's (the experiment it stopped), not an earlier one
+                have[name] = {**s, "from_earlier_run": s.get("status") != "interrupted"}
     return [have[n] for n in EXPERIMENTS if n in have]
 
 
