@@ -5,6 +5,7 @@ import json
 import pytest
 
 from nanoctl.cli.main import main
+from nanoctl.errors import ConfigError
 
 
 def test_list_names_experiments_plants_controllers(capsys):
@@ -86,3 +87,18 @@ def test_simulate_divergence_keeps_what_it_had(tmp_path, capsys):
 
     with xr.open_dataset(out / "trajectory.nc", engine="h5netcdf") as ds:
         assert 0 < ds.sizes["time"] < 400  # the partial run up to the divergence
+
+
+def test_set_with_a_section_named_like_an_experiment():
+    """pushing_rl has a section 'drift': drift.speed is its key, drift.prediction.hours the drift experiment's."""
+    from nanoctl.experiments.registry import load, overrides_for, resolve_config
+
+    rl = load("pushing_rl")
+    items = ["drift.speed=2e-10", "drift.prediction.hours=2"]
+    both = ("pushing_rl", "drift")
+    assert overrides_for("pushing_rl", items, rl.Config, both) == ["drift.speed=2e-10"]
+    assert overrides_for("pushing_rl", items, rl.Config, ("pushing_rl",)) == items  # alone: both are its keys
+    assert overrides_for("drift", items, load("drift").Config, both) == ["speed=2e-10", "prediction.hours=2"]
+    assert resolve_config(rl, quick=False, overrides=items, running=both).drift.speed == 2e-10
+    with pytest.raises(ConfigError, match="unknown configuration key 'drift.prediction'"):
+        resolve_config(rl, quick=False, overrides=items, running=("pushing_rl",))

@@ -68,10 +68,10 @@ def _check_prefixed_sets(sets: list[str], names: list[str]) -> None:
     """``NAME.key=value`` for an experiment that is not being run is an error (it would be silently ignored)."""
     from nanoctl.experiments.registry import EXPERIMENTS, load
 
-    sections = {f for n in names for f in load(n).Config.model_fields}  # e.g. pushing_rl's section 'drift'
     for item in sets:
         head = item.split("=", 1)[0].strip().split(".", 1)
-        if len(head) == 2 and head[0] in EXPERIMENTS and head[0] not in names and head[0] not in sections:
+        section = any(head[0] in load(n).Config.model_fields for n in names)  # e.g. pushing_rl's 'drift'
+        if len(head) == 2 and head[0] in EXPERIMENTS and head[0] not in names and not section:
             raise ConfigError(f"--set {item!r}: experiment '{head[0]}' is not being run (running: "
                               f"{', '.join(names)}); add it to the names or drop the setting.")
 
@@ -121,7 +121,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     _check_prefixed_sets(args.set, names)
     files = _config_file_for(args.config, names)
     # unknown names, invalid configurations and what cannot finish fail before anything runs
-    cfgs = {n: resolve_config(load(n), quick=args.quick, overrides=args.set, file_data=files.get(n)) for n in names}
+    cfgs = {n: resolve_config(load(n), quick=args.quick, overrides=args.set, file_data=files.get(n), running=names)
+            for n in names}
     out = check_out_dir(args.out)
     make_out_dir(out)
     progress = Progress(quiet=args.quiet)

@@ -202,7 +202,7 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
         ax[1, 0].set_ylabel("omega [rad/s]")
         ax[1, 0].set_ylim(-8, 8)  # the printed scheme's divergence would flatten the rest
         ax[1, 0].set_xlabel("t [s]")
-        ax[0, 0].set_title(f"Pendulum, {title} (trial 0; as printed dashed, cut where it diverged)")
+        fig.suptitle(f"Pendulum, {title} (trial 0; as printed dashed, cut where it diverged)", fontsize=10)
         ax[0, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         ax[1, 0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         save_figure(fig, out / fname)

@@ -176,21 +176,37 @@ class Progress:
             print(msg, flush=True)
 
 
-def overrides_for(name: str, overrides: list[str] | tuple[str, ...], sections: Any = ()) -> list[str]:
+def _is_own_key(model: Any, path: list[str]) -> bool:
+    """Whether ``path`` (dotted key parts) names a key (or section) of ``model``."""
+    for part in path:
+        fields = getattr(model, "model_fields", None)
+        if not fields or part not in fields:
+            return False
+        model = fields[part].annotation
+    return True
+
+
+def overrides_for(name: str, overrides: list[str] | tuple[str, ...], model: Any = None,
+                  running: Any = ()) -> list[str]:
     """The ``--set`` items that apply to experiment ``name``.
 
     ``NAME.key=value`` applies to experiment NAME only (prefix removed); items prefixed with another
-    experiment's name are skipped, unless that name is also one of this experiment's own top-level
-    ``sections`` (``pushing_rl`` has a ``drift`` section: ``drift.speed=...`` is its key); all others
-    apply to every experiment.
+    experiment's name are skipped, except where this experiment (``model``, its Config) has a section of
+    that name: ``pushing_rl`` has a ``drift`` section, so ``drift.speed=...`` is its key, while
+    ``drift.prediction.hours=...`` goes to the ``drift`` experiment when that one is ``running`` too
+    (else it is pushing_rl's, and an unknown key there). All others apply to every experiment.
     """
     out = []
     for item in overrides:
-        head = item.split("=", 1)[0].strip().split(".", 1)
-        if len(head) == 2 and head[0] in EXPERIMENTS and head[0] not in sections:
+        key = item.split("=", 1)[0].strip()
+        head = key.split(".", 1)
+        if len(head) == 2 and head[0] in EXPERIMENTS:
             if head[0] == name:
                 out.append(item.strip().split(".", 1)[1])
-            continue
+                continue
+            section = model is not None and head[0] in getattr(model, "model_fields", {})
+            if not section or (head[0] in running and not _is_own_key(model, key.split("."))):
+                continue
         out.append(item)
     return out
 
@@ -203,13 +219,14 @@ def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
 
 
 def resolve_config(mod: ModuleType, *, quick: bool, overrides: list[str] | tuple[str, ...],
-                   file_data: dict[str, Any] | None = None, budget: bool = True):
+                   file_data: dict[str, Any] | None = None, budget: bool = True, running: Any = ()):
     """Defaults, then ``QUICK`` (if quick), then ``file_data`` (a ``--config`` file), then ``--set`` overrides
-    (see :func:`overrides_for`); validated, and (``budget``) checked by :func:`check_budget`.
+    (see :func:`overrides_for`; ``running``: the experiments run together); validated, and (``budget``)
+    checked by :func:`check_budget`.
 
     Errors name the experiment: ``pendulum: unknown configuration key 'trails' ... (did you mean 'trials'?)``.
     """
-    overrides = overrides_for(mod.NAME, overrides, tuple(mod.Config.model_fields))
+    overrides = overrides_for(mod.NAME, overrides, mod.Config, running)
     data = mod.Config().model_dump(mode="json")
     try:
         if quick:
