@@ -86,7 +86,7 @@ def test_rerun_clears_stale_files(tmp_path):
     for f in ("summary.json", "error.txt", "old_figure.png"):
         (d / f).write_text("{}")
     clear_stale(d)
-    assert not d.exists()
+    assert d.is_dir() and not any(d.iterdir())
     sim = tmp_path / "run"  # a simulate folder: only the files a run writes are removed
     sim.mkdir()
     for f in ("summary.json", "error.txt", "trajectory.nc", "mine.txt"):

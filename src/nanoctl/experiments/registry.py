@@ -417,13 +417,17 @@ _STALE = ("summary.json", "error.txt", "trajectory.nc", "trajectory.png")
 
 
 def clear_stale(folder: Path) -> None:
-    """Remove what an earlier run left in ``folder``: the whole folder when it holds a nanoctl
-    ``summary.json`` (it is ours), else only the files named in ``_STALE``."""
+    """Remove what an earlier run left in ``folder``: everything in it when it is an experiment's folder
+    holding a nanoctl ``summary.json`` (it is ours), else only the files named in ``_STALE``."""
     folder = Path(folder)
     if not folder.is_dir():
         return
     if (folder / "summary.json").is_file() and folder.name in EXPERIMENTS:
-        shutil.rmtree(folder)
+        for child in folder.iterdir():  # the folder itself stays (it may be a --out just made)
+            if child.is_dir() and not child.is_symlink():
+                shutil.rmtree(child)
+            else:
+                child.unlink()
         return
     for f in _STALE:
         if (folder / f).is_file():
