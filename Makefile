@@ -23,7 +23,7 @@ demo: venv
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/nanoctl reproduce --out results
 
 test: venv
-	@echo "[make] running the test suite (about 6 min on 2 cores) ..."
+	@echo "[make] running the test suite (about 7 min on 2 cores) ..."
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -q
 
 bench: venv
