@@ -7,7 +7,7 @@ import pytest
 from scipy.ndimage import fourier_shift, gaussian_filter
 
 from nanoctl._jit import pure
-from nanoctl.drift import phase_correlation as pc
+from nanoctl.drift import _candidates, _cross_power, _spectra
 from nanoctl.drift.estimate import PAPER_PARAMS, estimate_pair, estimate_sequence
 from nanoctl.drift.simulate import DriftModel, simulate_sequence
 
@@ -59,22 +59,22 @@ def test_agrees_with_skimage_on_plain_pair():
 def test_kernels_match_pure_python():
     rng = np.random.default_rng(4)
     img = rng.normal(size=(80, 90)).astype(np.float32)
-    win = pc.raised_cosine_window((32, 32))
+    win = _spectra.raised_cosine_window((32, 32))
     r0 = np.array([0, 10, 48], dtype=np.int64)
     c0 = np.array([5, 30, 58], dtype=np.int64)
     o1 = np.empty((3, 32, 32), np.float32)
     o2 = np.empty((3, 32, 32), np.float32)
-    pc.extract_windowed(img, r0, c0, win, o1)
-    pure(pc.extract_windowed)(img, r0, c0, win, o2)
+    _spectra.extract_windowed(img, r0, c0, win, o1)
+    pure(_spectra.extract_windowed)(img, r0, c0, win, o2)
     np.testing.assert_allclose(o1, o2, rtol=1e-5, atol=1e-6)  # float32 sums in different order
     F = np.fft.rfft2(o1).astype(np.complex64)
     G = np.fft.rfft2(np.roll(o1, 3, axis=2)).astype(np.complex64)
-    P1 = pc.cross_power(F, G, np.empty_like(F))
-    P2 = pure(pc.cross_power)(F, G, np.empty_like(F))
+    P1 = _cross_power.cross_power(F, G, np.empty_like(F))
+    P2 = pure(_cross_power.cross_power)(F, G, np.empty_like(F))
     np.testing.assert_allclose(P1, P2, rtol=1e-5, atol=1e-6)
     surf = np.fft.irfft2(P1, s=(32, 32))
     res = []
-    for f in (pc.find_candidates, pure(pc.find_candidates)):
+    for f in (_candidates.find_candidates, pure(_candidates.find_candidates)):
         idx = np.empty((3, 4, 2), np.int64)
         val = np.empty((3, 4))
         st = np.empty((3, 2))
@@ -86,7 +86,7 @@ def test_kernels_match_pure_python():
     sh = np.array([[[0, 3], [1, -2]]] * 3, dtype=np.int64)
     ok = np.ones((3, 2), dtype=np.bool_)
     outs = []
-    for f in (pc.verify_candidates, pure(pc.verify_candidates)):
+    for f in (_candidates.verify_candidates, pure(_candidates.verify_candidates)):
         sc, ov = np.empty((3, 2)), np.empty((3, 2))
         f(img, img, r0, c0, 16, 16, sh, ok, True, sc, ov)
         outs.append((sc, ov))
@@ -101,29 +101,29 @@ def test_strip_block_spectra_match_windowed_blocks():
     By, Bx = 32, 32
     r0 = np.array([0, 0, 16, 16, 40, 64], dtype=np.int64)
     c0 = np.array([0, 24, 0, 24, 48, 48], dtype=np.int64)
-    wy, wx, Wx = pc._factors((By, Bx))
-    st = pc._strips(img, r0, c0, By, wx)
+    wy, wx, Wx = _spectra._factors((By, Bx))
+    st = _spectra._strips(img, r0, c0, By, wx)
     F = np.empty((6, By, Bx // 2 + 1), np.complex64)
-    pc._block_spectra(st, 0, 6, wy, Wx, Bx, F)
+    _spectra._block_spectra(st, 0, 6, wy, Wx, Bx, F)
     buf = np.empty((6, By, Bx), np.float32)
-    pc.extract_windowed(img, r0, c0, pc.raised_cosine_window((By, Bx)), buf)
+    _spectra.extract_windowed(img, r0, c0, _spectra.raised_cosine_window((By, Bx)), buf)
     ref = np.fft.rfft2(buf.astype(np.float64))
     assert np.abs(F - ref).max() <= 1e-6 * np.abs(ref).max()
     H, csum, sidx, roff, ka, kb = st
     o1 = np.empty_like(F)
     o2 = np.empty_like(F)
-    for f, o in ((pc.strip_blocks, o1), (pure(pc.strip_blocks), o2)):
+    for f, o in ((_spectra.strip_blocks, o1), (pure(_spectra.strip_blocks), o2)):
         f(H, csum, sidx, roff, ka, kb, wy, Wx.view(np.float32), Bx, o.view(np.float32))
     np.testing.assert_allclose(o1, o2, rtol=1e-6, atol=1e-6)
     x = rng.normal(size=37).astype(np.float32)
-    assert pc._row_max(x) == pure(pc._row_max)(x) == x.max()
+    assert _candidates._row_max(x) == pure(_candidates._row_max)(x) == x.max()
 
 
 def test_overlap_rule_by_hand():
     # block at the top-left corner, 16 x 16, shift (8, 4): rows 8..15 and cols 4..15 overlap -> 8*12/256 = 0.375
     img = np.random.default_rng(5).normal(size=(40, 40)).astype(np.float32)
     sc, ov = np.empty((1, 1)), np.empty((1, 1))
-    pc.verify_candidates(img, img, np.array([0]), np.array([0]), 16, 16, np.array([[[8, 4]]]),
+    _candidates.verify_candidates(img, img, np.array([0]), np.array([0]), 16, 16, np.array([[[8, 4]]]),
                          np.ones((1, 1), np.bool_), False, sc, ov)
     assert ov[0, 0] == pytest.approx(0.375)
 
@@ -199,20 +199,14 @@ def test_paper_method_integer_mean():
     assert r.n_blocks == 64  # 512 x 512 gradient image (first column 0), 64 x 64 blocks: 8 x 8
 
 
-def test_shifted_extraction_integer_and_pure():
+def test_fourier_shift_image_matches_scipy_and_is_exact_on_integers():
+    from nanoctl.drift._resample import fourier_shift_image
+
     rng = np.random.default_rng(12)
-    img = rng.normal(size=(90, 90)).astype(np.float32)
-    win = pc.raised_cosine_window((32, 32))
-    r0 = np.array([20, 40], dtype=np.int64)
-    c0 = np.array([30, 10], dtype=np.int64)
-    a = np.empty((2, 32, 32), np.float32)
-    b = np.empty((2, 32, 32), np.float32)
-    # an integer shift (3, -2): img(y - 3, x + 2) = the unshifted extraction at (r0 - 3, c0 + 2); Keys weights
-    # at t = 0 are (0, 1, 0, 0), exact
-    pc.extract_windowed_shifted(img, r0, c0, 3.0, -2.0, win, a)
-    pc.extract_windowed(img, r0 - 3, c0 + 2, win, b)
-    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5)
-    c = np.empty_like(a)
-    pure(pc.extract_windowed_shifted)(img, r0, c0, 0.37, -1.61, win, c)
-    pc.extract_windowed_shifted(img, r0, c0, 0.37, -1.61, win, a)
-    np.testing.assert_allclose(a, c, rtol=1e-5, atol=1e-5)
+    img = rng.normal(size=(90, 64)).astype(np.float32)
+    smooth = gaussian_filter(img, 2.0, mode="wrap")  # no energy near Nyquist, where the two layouts differ
+    # an integer shift (3, -2) of a periodic image is a roll: img(y - 3, x + 2)
+    np.testing.assert_allclose(fourier_shift_image(img, 3.0, -2.0), np.roll(img, (3, -2), axis=(0, 1)), atol=1e-5)
+    # a sub-pixel shift: scipy.ndimage.fourier_shift of the full spectrum (real part), float32 rounding
+    ref = np.fft.ifft2(fourier_shift(np.fft.fft2(smooth.astype(np.float64)), (0.37, -1.61))).real
+    np.testing.assert_allclose(fourier_shift_image(smooth, 0.37, -1.61), ref, atol=1e-3 * np.abs(ref).max())

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from nanoctl.drift.gradient import GRADIENTS, gradient_image
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
-                                             refine_blocks, refine_subpixel, residual_shift, whole_image_shift)
+                                             refine_blocks, residual_shift, whole_image_shift)
 from nanoctl.drift.rejection import REJECTIONS, reject_robust, reject_threshold
 from nanoctl.errors import InputError
 
@@ -105,9 +105,6 @@ class EstimatorParams:
     subpixel: bool = True
     upsample: int = 50
     coarse: bool = True
-    refine_pass: bool = False
-    refine_pass_px: float = 2.0
-    refine_beta: float = 0.0
     fine_floor_px: float = 0.2
     refine_iterations: int = 1
     min_peak_ratio: float = 5.0
@@ -223,6 +220,11 @@ def prepare(shape: tuple[int, int], params: EstimatorParams) -> tuple[BlockLayou
     return lay, dataclasses.replace(params, block=tuple(block), search=tuple(search))
 
 
+def min_inliers(n_blocks: int, params: EstimatorParams) -> int:
+    """Fewest inlier blocks that give a number: ``max(min_valid_blocks, ceil(min_valid_fraction n_blocks))``."""
+    return max(params.min_valid_blocks, int(np.ceil(params.min_valid_fraction * n_blocks)))
+
+
 def _pair_from_gradients(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout,
                          p: EstimatorParams) -> PairResult:
     return _pair_core(ga, gb, lay, p)[0]
@@ -234,12 +236,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     coarse = (0, 0)
     if p.coarse:
         coarse, _, _ = whole_image_shift(ga, gb, min_overlap=0.25)
-    # the raw cross-power of every block is stored only for the non-default options that use it; by default
-    # the sub-pixel step forms it for the kept blocks only (refine_blocks)
-    fused = p.refine_beta == 0.0 and not p.refine_pass
     bf = block_motion(ga, gb, lay, offset=coarse, n_candidates=p.n_candidates, min_overlap=p.min_overlap,
-                      normalised=p.normalised_mse, beta=p.refine_beta, keep_spectra=not fused,
-                      prev_spectra=prev_spectra)
+                      normalised=p.normalised_mse, prev_spectra=prev_spectra)
     usable = np.isfinite(bf.vectors[:, 0]) & (bf.peak_ratio >= p.min_peak_ratio)
     v = np.where(usable[:, None], bf.vectors, np.nan)
     if p.rejection == "threshold":
@@ -249,7 +247,7 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     n_used = int(inl.sum())
     n_blank = int((~usable).sum())
     n_rej = int(usable.sum()) - n_used
-    need = max(p.min_valid_blocks, int(np.ceil(p.min_valid_fraction * lay.n_blocks)))
+    need = min_inliers(lay.n_blocks, p)
     nan2 = np.full(2, np.nan)
     if n_used < need:
         msg = (f"no usable texture: {n_used} of {lay.n_blocks} blocks matched (need {need}); "
@@ -260,35 +258,22 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     quality = float(np.median(bf.peak[inl]))
     if p.subpixel:
         around = tuple(float(x) for x in np.round(np.median(v[inl], axis=0)))
-        bf2 = bf
-        if p.refine_pass and (abs(around[0] - coarse[0]) > p.refine_pass_px or abs(around[1] - coarse[1])
-                              > p.refine_pass_px):
-            # second pass with the previous frame's windows moved by the integer estimate (residual < 1 px, so the
-            # static windows hardly pull the peak) and the plain cross-correlation (beta = 0: frequencies without
-            # signal do not get the weight of those with signal, which whitening gives them)
-            bf2 = block_motion(ga, gb, lay, offset=(int(around[0]), int(around[1])), n_candidates=1,
-                               min_overlap=p.min_overlap, normalised=p.normalised_mse, beta=p.refine_beta,
-                               cur_spectra=bf.cur_spectra)
         # screen the inliers again at sub-pixel level: a block whose content moved a little (a pushed
-        # particle) would pull the cross-correlation
-        f = np.where(inl[:, None] & np.isfinite(bf2.fine), bf2.fine, np.nan)
+        # particle) would pull the cross-correlation; the screen never takes the count below the inlier rule
+        f = np.where(inl[:, None] & np.isfinite(bf.fine), bf.fine, np.nan)
         inl2 = reject_robust(f, k=p.mad_k, floor=p.fine_floor_px)
-        if inl2.sum() >= max(1, need // 2):
+        if inl2.sum() >= need:
             n_rej += n_used - int(inl2.sum())
             inl = inl2
             n_used = int(inl.sum())
-        if bf2.spectra is None:
-            sel = np.nonzero(inl)[0]
-            dy, dx, _ = refine_blocks(bf2.prev_spectra, sel, bf2.cur_spectra, sel, bf2.mag[sel], bf2.offsets[sel],
-                                      around, upsample=p.upsample, shape=lay.search)
-        else:
-            dy, dx, _ = refine_subpixel(bf2.spectra[inl], bf2.offsets[inl], around, upsample=p.upsample,
-                                        shape=lay.search)
+        sel = np.nonzero(inl)[0]
+        dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
+                                  around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
         for _ in range(p.refine_iterations):
             # the windows are static while the content moves, which pulls a windowed correlation peak towards
-            # zero by a few percent of the residual shift; so re-sample the previous frame's blocks at the
-            # estimate and measure what is left, which is then near zero and nearly unbiased
+            # zero by a few percent of the residual shift; so move the previous frame by the estimate (exact
+            # Fourier shift) and measure what is left in the current frame's windows, which is then near zero
             ry, rx = residual_shift(ga, gb, lay, inl, (float(shift[0]), float(shift[1])), upsample=p.upsample,
                                     cur_spectra=bf.cur_spectra)
             shift = shift + np.array([ry, rx])
