@@ -173,7 +173,7 @@ def test_real_asd_blank_frames_reported(tmp_path, capsys):
     p = _real("afmreader-0.0.7/extra_sample.asd")
     assert main(["drift", "estimate", str(p), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "no usable texture" in out
+    assert "no drift value" in out
     rows = _read(tmp_path / "drift.csv")
     assert len(rows) == 64
     # MANIFEST: frames 0-2 blank, 63 blank -> no number

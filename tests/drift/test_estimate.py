@@ -138,7 +138,8 @@ def test_simulated_sequences(surface, manipulation, tol):
                             drift=DriftModel(velocity=(0.01e-9, -0.03e-9)))
     r = estimate_sequence(seq.frames)
     assert r.valid.all()
-    step_err = np.abs(r.steps[1:] - np.diff(seq.drift_px, axis=0))
+    # each frame's own measurement, against its reference frame (keyframe or previous frame)
+    step_err = np.abs(r.steps[1:] - (seq.drift_px[1:] - seq.drift_px[r.reference[1:]]))
     # frame to frame: 0.1 px on 16 blocks with noise and line offsets; 0.15 px when two particles are pushed
     # in every frame (they pull the cross-correlation of the blocks they share with static content)
     assert step_err.max() < tol, step_err
@@ -161,7 +162,7 @@ def test_blank_frame_no_number_and_warning():
     rng = np.random.default_rng(8)
     seq = simulate_sequence(rng, n_frames=5, surface="particles", blank_frames=(2,),
                             drift=DriftModel(velocity=(0.01e-9, 0.02e-9)))
-    with pytest.warns(UserWarning, match=r"no usable texture.*frames 2"):
+    with pytest.warns(UserWarning, match=r"no drift value.*frames 2"):
         r = estimate_sequence(seq.frames)
     assert not r.valid[2] and np.all(np.isnan(r.drift[2]))
     assert r.valid[[0, 1, 3, 4]].all()

@@ -17,9 +17,11 @@ Pipeline of :func:`estimate_pair` (one previous and one current frame):
 6. a frame with fewer than ``min_valid_blocks`` usable inlier blocks (blank, tip
    lost, scene replaced) gets no number (NaN) and ``valid=False``.
 
-:func:`estimate_sequence` measures each frame against the last valid frame and
-sums the steps into the drift relative to frame 0 (or to the first frame with
-texture when frame 0 is blank). Blank frames are named in one warning.
+:func:`estimate_sequence` measures each frame directly against a keyframe
+(re-anchored when overlap or match quality drops) and against the previous
+frame, then solves all pairwise measurements for globally consistent drifts
+(weighted least squares over their graph, :mod:`nanoctl.drift._graph`); frames
+without a number are named in one warning.
 
 Sign convention: ``(dy, dx)`` [px] is the displacement of the features,
 ``dx > 0`` when they appear at larger column index than in the reference.
@@ -29,11 +31,14 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from nanoctl.drift._graph import solve_graph
 from nanoctl.drift.gradient import GRADIENTS, gradient_image
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
                                              refine_blocks, residual_shift, whole_image_shift)
@@ -88,6 +93,16 @@ class EstimatorParams:
         Fewer usable inlier blocks than this: the frame has no number.
     min_valid_fraction : float
         ... or fewer than this fraction of all blocks.
+    reanchor_overlap : float
+        A sequence re-anchors its keyframe at a frame overlapping it less than this fraction of the image ...
+    reanchor_fraction : float
+        ... or matching it with fewer than this fraction of the inliers (or of the peak quality) of the
+        keyframe's first match.
+    old_keyframes : int
+        Earlier keyframes a frame is measured against when the current keyframe does not match.
+    max_disagreement_px : float  [px]
+        A frame whose measurements disagree with the least-squares solution by more than this is flagged
+        and gets no number.
     """
 
     block: tuple[int, int] | None = None
@@ -111,6 +126,10 @@ class EstimatorParams:
     retry_smooth_px: float = 2.0
     min_valid_blocks: int = 3
     min_valid_fraction: float = 0.25
+    reanchor_overlap: float = 0.8
+    reanchor_fraction: float = 0.5
+    old_keyframes: int = 2
+    max_disagreement_px: float = 0.5
 
     def __post_init__(self) -> None:
         if self.gradient not in GRADIENTS:
@@ -123,6 +142,10 @@ class EstimatorParams:
             raise InputError("min_overlap must be in (0, 1] and min_valid_fraction in [0, 1].")
         if self.epsilon_px <= 0 or self.mad_k <= 0 or self.mad_floor_px < 0:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
+        if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
+            raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if self.old_keyframes < 0 or not self.max_disagreement_px > 0:
+            raise InputError("old_keyframes must be >= 0 and max_disagreement_px > 0 px.")
         for name in ("block", "search"):
             v = getattr(self, name)
             if v is not None and (len(v) != 2 or min(v) < 4):
@@ -231,13 +254,15 @@ def _pair_from_gradients(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: 
 
 
 def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams,
-               prev_spectra: NDArray[np.complex64] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
+               prev_spectra: NDArray[np.complex64] | None = None,
+               cur_spectra: NDArray[np.complex64] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair)."""
     coarse = (0, 0)
     if p.coarse:
         coarse, _, _ = whole_image_shift(ga, gb, min_overlap=0.25)
     bf = block_motion(ga, gb, lay, offset=coarse, n_candidates=p.n_candidates, min_overlap=p.min_overlap,
-                      normalised=p.normalised_mse, prev_spectra=prev_spectra)
+                      normalised=p.normalised_mse, prev_spectra=prev_spectra,
+                      cur_spectra=cur_spectra)
     usable = np.isfinite(bf.vectors[:, 0]) & (bf.peak_ratio >= p.min_peak_ratio)
     v = np.where(usable[:, None], bf.vectors, np.nan)
     if p.rejection == "threshold":
@@ -310,22 +335,36 @@ class SequenceResult:
     Attributes
     ----------
     drift : ndarray, shape (K, 2)  [px]
-        Cumulative ``(dy, dx)`` of each frame relative to the origin frame (NaN for frames without a number,
-        including the frames before the origin).
+        ``(dy, dx)`` of each frame relative to the origin frame, from the weighted least-squares solve over
+        all pairwise measurements (NaN for frames without a number: not measurable, not linked to the
+        origin, or flagged).
     steps : ndarray, shape (K, 2)  [px]
-        Displacement of each frame relative to its reference frame (NaN for row 0 and invalid frames).
+        Each frame's displacement measured against its ``reference`` frame (NaN where none was valid).
     reference : ndarray of int, shape (K,)
-        The frame each step was measured against (-1 for none).
+        The frame of that measurement: its keyframe, an earlier keyframe, or the previous frame (-1: none).
     valid : ndarray of bool, shape (K,)
+        The frame has a number.
     n_used, n_rejected, n_blank : ndarray of int, shape (K,)
+        Blocks of the ``reference`` measurement (inliers, rejected outliers, without texture).
     quality : ndarray, shape (K,)
+        Median phase-correlation peak of those inlier blocks (1 = perfect translation).
     origin : int
-        The frame whose drift is 0: the first frame that matches one of the next two (frame 0 unless
-        it is blank); -1 when no pair matched.
+        The frame whose drift is 0: the earliest frame of the largest group of linked frames; -1 when no
+        pair matched.
     pairs : list of PairResult or None
-        The pair results (``pairs[k]`` for frame ``k``; None for the origin), for vector-field figures.
+        The ``reference`` measurement of each frame (the failed keyframe measurement for frames without
+        one; None for the first frame), for vector-field figures.
     params : EstimatorParams
         The settings, with block sizes resolved.
+    residual : ndarray, shape (K,)  [px]
+        Weighted RMS disagreement between the frame's measurements and the solved drifts (NaN with only
+        one measurement: nothing to compare).
+    flagged : ndarray of bool, shape (K,)
+        Frames whose measurements disagree by more than ``params.max_disagreement_px`` (no number).
+    keyframes : list of int
+        The keyframes, in the order they were chosen.
+    edges : list of (int, int, ndarray, float)
+        Every valid pairwise measurement ``(i, j, d_j - d_i [px], weight)``.
     """
 
     drift: NDArray[np.float64]
@@ -339,15 +378,184 @@ class SequenceResult:
     origin: int
     pairs: list
     params: EstimatorParams
+    residual: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
+    flagged: NDArray[np.bool_] = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=bool))
+    keyframes: list = dataclasses.field(default_factory=list)
+    edges: list = dataclasses.field(default_factory=list)
 
 
-def estimate_sequence(frames: ArrayLike | list, params: EstimatorParams | None = None, *,
+def _check_frame(f: ArrayLike, k: int, shape: tuple[int, int] | None, where: str) -> NDArray[np.float64]:
+    """One frame of a sequence: 2-D, finite, the shape of the first, at least 8 x 8 px."""
+    a = np.asarray(f, dtype=np.float64)
+    if a.ndim != 2:
+        raise InputError(f"{where}: frame {k} is not 2-D (shape {a.shape}).")
+    if shape is not None and a.shape != shape:
+        raise InputError(f"{where}: frame {k} has shape {a.shape}, frame 0 has {shape}; all frames must match.")
+    if min(a.shape) < 8:
+        raise InputError(f"{where}: frames of {a.shape[0]} x {a.shape[1]} px are too small (need >= 8 px per side).")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{where}: frame {k} contains NaN or inf values.")
+    return a
+
+
+class _Linker:
+    """Measures each new frame against references and keeps the graph of pairwise measurements (streaming).
+
+    Per frame ``k`` (only the keyframes and the previous frame are kept in memory):
+
+    1. against the current keyframe (direct measurement, no chain of steps);
+    2. against the previous frame (a second, independent link: redundancy for the least-squares solve,
+       and the way through frames that cannot be matched to the keyframe);
+    3. when the keyframe does not match, against up to ``params.old_keyframes`` earlier keyframes.
+
+    The keyframe moves to ``k`` when ``k`` matches it with an overlap below ``params.reanchor_overlap`` or
+    with fewer than ``params.reanchor_fraction`` of the inliers or peak quality of the keyframe's first
+    match or of ``k``'s match with the previous frame (content that changed since the keyframe), or when
+    ``k`` matches only other frames. It stays while frames cannot be measured, so the
+    frames after them are measured directly against it. Large jumps go through the coarse stage of
+    every measurement.
+    """
+
+    def __init__(self, params: EstimatorParams, where: str):
+        self.p0 = params
+        self.p: EstimatorParams | None = None
+        self.lay: BlockLayout | None = None
+        self.where = where
+        self.shape: tuple[int, int] | None = None
+        self.K = 0
+        self.heights: dict[int, NDArray[np.float64]] = {}
+        self.grads: dict[int, NDArray[np.float32]] = {}
+        self.smooth: dict[int, NDArray[np.float32]] = {}
+        self.spectra: dict[int, NDArray[np.complex64]] = {}
+        self.key = -1
+        self.key_ref: tuple[int, float] | None = None  # inliers and quality of the keyframe's first match
+        self.keys: list[int] = []
+        self.linked: set[int] = set()
+        self.edges: list[tuple[int, int, NDArray[np.float64], float]] = []
+        self.ref: list[int] = []
+        self.pairs: list = []
+
+    def _measure(self, i: int, j: int) -> PairResult:
+        p = self.p
+        r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=self.spectra.get(i),
+                           cur_spectra=self.spectra.get(j))
+        self.spectra[j] = cs
+        if not r.valid and p.retry_smooth_px > 0:
+            p2 = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
+            for n in (i, j):
+                if n not in self.smooth:
+                    self.smooth[n] = _grad(self.heights[n], p2)
+            r2 = _pair_from_gradients(self.smooth[i], self.smooth[j], self.lay, p2)
+            if r2.valid:
+                r = dataclasses.replace(r2, message=f"measured after a {p.retry_smooth_px:g} px low-pass")
+        if r.valid:
+            self.edges.append((i, j, np.asarray(r.shift, dtype=np.float64), float(r.n_used)))
+            self.linked.update((i, j))
+        return r
+
+    def add(self, frame: ArrayLike) -> int:
+        """Measure one more frame; returns its index."""
+        k = self.K
+        h = _check_frame(frame, k, self.shape, self.where)
+        if self.p is None:
+            g = _grad(h, self.p0)
+            self.lay, self.p = prepare(g.shape, self.p0)
+            self.shape = h.shape
+        else:
+            g = _grad(h, self.p)
+        self.heights[k], self.grads[k] = h, g
+        self.K += 1
+        p = self.p
+        R, C = self.shape
+        if self.key < 0:
+            self.key = k
+            self.keys.append(k)
+            self.ref.append(-1)
+            self.pairs.append(None)
+            return k
+        rk = self._measure(self.key, k)
+        best, best_ref = (rk, self.key) if rk.valid else (None, -1)
+        rp = None
+        if k - 1 != self.key:
+            rp = self._measure(k - 1, k)
+            if best is None and rp.valid:
+                best, best_ref = rp, k - 1
+        if not rk.valid:
+            for o in [x for x in reversed(self.keys) if x != self.key and x in self.grads][:p.old_keyframes]:
+                ro = self._measure(o, k)
+                if ro.valid:
+                    best, best_ref = ro, o
+                    break
+        if rk.valid:
+            if self.key_ref is None:
+                self.key_ref = (rk.n_used, rk.quality)
+            dy, dx = rk.shift
+            overlap = max(0.0, 1 - abs(dy) / R) * max(0.0, 1 - abs(dx) / C)
+            # what the keyframe match should give: its first match, or the previous frame's match when better
+            ref_n, ref_q = self.key_ref
+            if rp is not None and rp.valid:
+                ref_n, ref_q = max(ref_n, rp.n_used), max(ref_q, rp.quality)
+            if (overlap < p.reanchor_overlap or rk.n_used < p.reanchor_fraction * ref_n
+                    or rk.quality < p.reanchor_fraction * ref_q):
+                self._new_key(k)
+        elif best is not None:
+            self._new_key(k)  # k matches other frames but not the keyframe: it anchors what follows
+        elif self.key not in self.linked:
+            # the keyframe never matched anything (a blank first frame): it is replaced, not kept
+            self.keys.remove(self.key)
+            self._new_key(k)
+        self.ref.append(best_ref)
+        self.pairs.append(best if best is not None else rk)
+        self._forget(k)
+        return k
+
+    def _new_key(self, k: int) -> None:
+        self.key = k
+        self.key_ref = None
+        self.keys.append(k)
+
+    def _forget(self, k: int) -> None:
+        """Keep only what the next frames can be measured against: the keyframes in use and frame ``k``."""
+        keep = {k, self.key, *[x for x in reversed(self.keys) if x != self.key][:self.p.old_keyframes]}
+        for d in (self.heights, self.grads, self.smooth, self.spectra):
+            for n in [n for n in d if n not in keep]:
+                del d[n]
+
+    def result(self) -> SequenceResult:
+        """Solve the graph of measurements for the drift of every frame."""
+        K, p = self.K, self.p
+        sol = solve_graph(K, self.edges, max_disagreement_px=p.max_disagreement_px)
+        steps = np.full((K, 2), np.nan)
+        ref = np.array(self.ref, dtype=np.int64)
+        n_used = np.zeros(K, dtype=np.int64)
+        n_rej = np.zeros(K, dtype=np.int64)
+        n_blank = np.zeros(K, dtype=np.int64)
+        quality = np.zeros(K)
+        for k, r in enumerate(self.pairs):
+            if r is not None:
+                n_used[k], n_rej[k], n_blank[k], quality[k] = r.n_used, r.n_rejected, r.n_blank, r.quality
+                if r.valid:
+                    steps[k] = r.shift
+        valid = np.all(np.isfinite(sol.drift), axis=1)
+        kept = [e for e, u in zip(self.edges, sol.kept) if u]
+        return SequenceResult(sol.drift, steps, ref, valid, n_used, n_rej, n_blank, quality, sol.origin,
+                              list(self.pairs), p, sol.residual, sol.flagged, list(self.keys), kept)
+
+
+def estimate_sequence(frames: ArrayLike | list | Iterable, params: EstimatorParams | None = None, *,
                       progress=None) -> SequenceResult:
-    """Drift of every frame relative to frame 0 (consecutive steps against the last valid frame, summed).
+    """Drift of every frame relative to the origin frame, from keyframe and neighbour measurements solved globally.
+
+    Each frame is measured directly against a keyframe (and against the previous frame); the keyframe is
+    re-anchored when overlap or match quality drops; frames after unmeasurable ones are measured directly
+    against the keyframes before them. All valid pairwise measurements are then made consistent by a
+    weighted least-squares solve over their graph (:func:`~nanoctl.drift._graph.solve_graph`); a frame
+    whose measurements disagree is flagged and gets no number. Frames are read one at a time, so an
+    iterator of frames is processed with flat memory.
 
     Parameters
     ----------
-    frames : array_like, shape (K, rows, cols), or a list of 2-D arrays
+    frames : array_like, shape (K, rows, cols), or an iterable of 2-D arrays
         Height images in acquisition order.
     params : EstimatorParams, optional
     progress : callable, optional
@@ -360,132 +568,63 @@ def estimate_sequence(frames: ArrayLike | list, params: EstimatorParams | None =
     Warns
     -----
     UserWarning
-        Naming the frames that got no number (no usable texture).
+        Naming the frames that got no number.
     """
     p = params or EstimatorParams()
-    fr = check_frames(frames, where="estimate_sequence")
-    K = len(fr)
-    g = [_grad(f, p) for f in fr]
-    lay, p = prepare(g[0].shape, p)
-    drift = np.full((K, 2), np.nan)
-    steps = np.full((K, 2), np.nan)
-    ref = np.full(K, -1, dtype=np.int64)
-    valid = np.zeros(K, dtype=bool)
-    n_used = np.zeros(K, dtype=np.int64)
-    n_rej = np.zeros(K, dtype=np.int64)
-    n_blank = np.zeros(K, dtype=np.int64)
-    quality = np.zeros(K)
-    pairs: list = [None] * K
-    smooth: dict[int, NDArray[np.float32]] = {}
-    p_retry = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
-
-    # block spectra of the frames that can still be a reference (the current frame's spectra of a pair are the
-    # previous frame's of the next pair when its windows do not move, i.e. a zero coarse offset: one batched
-    # FFT of the blocks fewer)
-    spectra: dict[int, NDArray] = {}
-
-    def pair(i: int, j: int) -> PairResult:
-        r, cs = _pair_core(g[i], g[j], lay, p, prev_spectra=spectra.get(i))
-        spectra[j] = cs
-        for n in [n for n in spectra if n not in (i, j)]:
-            del spectra[n]  # the next reference is i or j
-        if not r.valid and p.retry_smooth_px > 0:
-            for n in (i, j):
-                if n not in smooth:
-                    smooth[n] = _grad(fr[n], p_retry)
-            r2 = _pair_from_gradients(smooth[i], smooth[j], lay, p_retry)
-            if r2.valid:
-                return dataclasses.replace(r2, message=f"measured after a {p.retry_smooth_px:g} px low-pass")
-        return r
-
-    # origin: the first frame that matches one of the next two (frame 0 unless it is blank)
-    origin = -1
-    cache: dict[tuple[int, int], PairResult] = {}
-    for f in range(K - 1):
-        for j in (f + 1, f + 2):
-            if j < K:
-                cache[(f, j)] = pair(f, j)
-                if cache[(f, j)].valid:
-                    origin = f
-                    break
-        if origin >= 0:
-            break
-    if origin >= 0:
-        drift[origin] = 0.0
-        valid[origin] = True
-        last = origin
-        for k in range(origin + 1, K):
-            r = cache.pop((last, k), None) or pair(last, k)
-            pairs[k] = r
-            n_used[k], n_rej[k], n_blank[k], quality[k] = r.n_used, r.n_rejected, r.n_blank, r.quality
-            if r.valid:
-                steps[k] = r.shift
-                ref[k] = last
-                drift[k] = drift[last] + r.shift
-                valid[k] = True
-                last = k
-            if progress is not None:
-                progress()
-    bad = [k for k in range(K) if not valid[k]]
+    if isinstance(frames, np.ndarray) and frames.ndim != 3:
+        raise InputError(f"estimate_sequence: expected a stack (frames, rows, columns), got shape {frames.shape}.")
+    lk = _Linker(p, "estimate_sequence")
+    for f in frames:
+        lk.add(f)
+        if progress is not None:
+            progress()
+    if lk.K == 0:
+        raise InputError("estimate_sequence: no frames.")
+    res = lk.result()
+    bad = [k for k in range(res.drift.shape[0]) if not res.valid[k]]
     if bad:
         shown = ", ".join(str(k) for k in bad[:20]) + (" ..." if len(bad) > 20 else "")
-        warnings.warn(f"{len(bad)} of {K} frames have no usable texture (blank, tip lost or scene changed) "
-                      f"and get no drift value: frames {shown}.", stacklevel=2)
-    return SequenceResult(drift, steps, ref, valid, n_used, n_rej, n_blank, quality, origin, pairs, p)
+        nf = int(res.flagged.sum())
+        why = f"; {nf} of them flagged: their measurements disagree" if nf else ""
+        warnings.warn(f"{len(bad)} of {lk.K} frames get no drift value (blank, tip lost, scene changed or not "
+                      f"linked to the origin{why}): frames {shown}.", stacklevel=2)
+    return res
 
 
 @dataclass(frozen=True, slots=True)
 class TrackerState:
-    """State of the live measurement loop (Fig. 3, paper 2): the last frame with a number and its drift.
+    """State of the live measurement loop (Fig. 3, paper 2).
 
     Attributes
     ----------
     n_frames : int
         Frames seen so far.
-    ref_gradient : ndarray or None
-        Gradient image of the last frame with a number.
-    ref_index : int
-        Its index (-1 before the first frame).
-    ref_drift : ndarray, shape (2,)  [px]
-        Its drift relative to the origin (frame 0).
-    layout, params
-        Block layout and resolved settings (set by the first frame).
+    linker : object or None
+        The keyframes, the previous frame and the graph of measurements so far (updated in place by
+        :func:`track`; a state is therefore not reusable after the next call).
     """
 
     n_frames: int = 0
-    ref_gradient: NDArray[np.float32] | None = None
-    ref_index: int = -1
-    ref_drift: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(2))
-    layout: BlockLayout | None = None
-    params: EstimatorParams | None = None
+    linker: Any = None
 
 
 def track(state: TrackerState, frame: ArrayLike, params: EstimatorParams | None = None
           ) -> tuple[TrackerState, NDArray[np.float64], PairResult | None]:
-    """Measure one new frame against the last frame with a number.
+    """Measure one new frame (against the keyframe and the previous frame) and solve for its drift.
 
     Returns
     -------
     state : TrackerState
         The new state.
     drift : ndarray, shape (2,)  [px]
-        Drift of the new frame relative to frame 0 (NaN when it has no number; 0 for frame 0).
+        Drift of the new frame relative to the origin, from the measurements so far (NaN when it has no
+        number; 0 for the origin).
     pair : PairResult or None
-        The pair result (None for the first frame).
+        The frame's reference measurement (None for the first frame).
     """
-    (f,) = check_frames([frame], where="track")
-    if state.params is None:
-        p = params or EstimatorParams()
-        g = _grad(f, p)
-        lay, p = prepare(g.shape, p)
-        return TrackerState(1, g, 0, np.zeros(2), lay, p), np.zeros(2), None
-    p, lay = state.params, state.layout
-    g = _grad(f, p)
-    if g.shape != state.ref_gradient.shape:
-        raise InputError(f"track: frame {state.n_frames} has shape {f.shape}, earlier frames differ.")
-    r = _pair_from_gradients(state.ref_gradient, g, lay, p)
-    k = state.n_frames
-    if r.valid:
-        d = state.ref_drift + r.shift
-        return TrackerState(k + 1, g, k, d, lay, p), d, r
-    return dataclasses.replace(state, n_frames=k + 1), np.full(2, np.nan), r
+    lk = state.linker if state.linker is not None else _Linker(params or EstimatorParams(), "track")
+    k = lk.add(frame)
+    if k == 0:
+        return TrackerState(lk.K, lk), np.zeros(2), None  # the provisional origin until a pair says otherwise
+    sol = solve_graph(lk.K, lk.edges, max_disagreement_px=lk.p.max_disagreement_px)
+    return TrackerState(lk.K, lk), sol.drift[k].copy(), lk.pairs[k]
