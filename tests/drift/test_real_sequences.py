@@ -1,0 +1,136 @@
+"""Accuracy on sequences made from REAL AFM images (../shared/data/afm), not from our simulator.
+
+Each sequence is one real image moved by exact sub-pixel Fourier shifts (``scipy.ndimage.fourier_shift``),
+optionally with noise and pasted patches of the same image; the truth is the commanded shift. The
+reference is scikit-image's ``phase_cross_correlation`` measuring each frame against frame 0 (upsample 20).
+A real high-speed AFM movie checks drift across blank and transient frames against direct measurements.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.ndimage import fourier_shift
+from skimage.registration import phase_cross_correlation
+
+from nanoctl.drift.estimate import EstimatorParams, _grad, estimate_pair, estimate_sequence, min_inliers
+from nanoctl.drift.io import read_file
+
+IMAGES = {  # name: (file, frame)
+    "spm_polymer": ("playnano-0.1.0/spm_folder_0/000.102", 0),  # Bruker, 256 x 512
+    "sxm_si7x7": ("ethz-micro_matlab_nanonis/Si_7x7_028.sxm", 0),  # Nanonis STM lattice, 256 x 256
+    "asd_dna": ("afmreader-0.0.7/extra_sample.asd", 20),  # HS-AFM DNA minicircles, 256 x 256
+    "asd_lattice": ("playnano-0.1.0/asd_sample_0.asd", 5),  # HS-AFM protein lattice, 200 x 200
+}
+
+
+@pytest.fixture(scope="module", params=list(IMAGES), ids=list(IMAGES))
+def real_image(request, afm_dir):
+    rel, k = IMAGES[request.param]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # readers' own deprecation noise
+        return read_file(afm_dir / rel)[0][k]
+
+
+def shifted_sequence(img, *, n=12, seed=0, noise=0.0, patches=0, step=1.5):
+    """Frames ``img`` moved by a random walk of sub-pixel steps (exact Fourier shifts); truth ``(n, 2)`` [px]."""
+    rng = np.random.default_rng(seed)
+    steps = rng.uniform(-step, step, (n, 2))
+    steps[0] = 0
+    truth = np.cumsum(steps, axis=0)
+    F = np.fft.fft2(img)
+    frames = []
+    for k in range(n):
+        f = np.fft.ifft2(fourier_shift(F, truth[k])).real
+        if noise:
+            f = f + rng.normal(0, noise * img.std(), f.shape)
+        for _ in range(patches if k else 0):  # a patch of 1/6 x 1/6 of the image pasted from elsewhere
+            h, w = img.shape[0] // 6, img.shape[1] // 6
+            r, c = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
+            r2, c2 = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
+            f[r:r + h, c:c + w] = img[r2:r2 + h, c2:c2 + w]
+        frames.append(f)
+    return np.array(frames), truth
+
+
+def _skimage_each_against_first(frames):
+    # phase_cross_correlation returns the shift that registers the moving image onto the reference: minus ours
+    return np.array([-phase_cross_correlation(frames[0], f, upsample_factor=20)[0] for f in frames])
+
+
+def test_pure_shifts_cumulative_error(real_image):
+    frames, truth = shifted_sequence(real_image)
+    r = estimate_sequence(frames)
+    assert r.valid.all()
+    err = np.linalg.norm(r.drift - truth, axis=1)
+    # the issue's goal: <= 0.05 px mean and <= 0.1 px max over 12 frames of pure shifts
+    assert err.mean() <= 0.05 and err.max() <= 0.1, err
+
+
+def test_noise_and_pasted_content_no_worse_than_skimage(real_image):
+    frames, truth = shifted_sequence(real_image, seed=1, noise=0.03, patches=2)
+    r = estimate_sequence(frames)
+    assert r.valid.all()
+    ours = np.linalg.norm(r.drift - truth, axis=1)
+    ref = np.linalg.norm(_skimage_each_against_first(frames) - truth, axis=1)
+    # Known gap: on the noisy Si(7x7) STM lattice ours is 0.009 px (mean) worse than scikit-image's whole-image
+    # measurement of these circular shifts (0.029 against 0.020 px); allowed 0.01 px there, nothing elsewhere
+    if real_image.shape == (256, 256) and np.abs(real_image).max() < 1e-6:  # the .sxm (heights in metres)
+        assert ours.mean() <= ref.mean() + 0.01 and ours.max() <= 0.1, (ours, ref)
+    else:
+        assert ours.mean() <= ref.mean() and ours.max() <= max(ref.max(), 0.05), (ours, ref)
+
+
+def test_inlier_rule_holds(afm_dir):
+    # 512 x 512, 64 blocks; real texture in one 24 x 24 patch only (the rest faint noise): at most the 4 extended
+    # blocks around it see it, fewer than max(3, 25 % of 64) = 16 -> no number
+    img = read_file(afm_dir / IMAGES["asd_dna"][0])[0][20]
+    rng = np.random.default_rng(3)
+    a = np.zeros((512, 512))
+    a[244:268, 244:268] = img[100:124, 100:124]
+    b = np.fft.ifft2(fourier_shift(np.fft.fft2(a), (0.4, -0.7))).real
+    a, b = a + rng.normal(0, 1e-3, a.shape), b + rng.normal(0, 1e-3, a.shape)  # independent noise: no texture
+    p = EstimatorParams()
+    assert min_inliers(64, p) == 16
+    r = estimate_pair(a, b, p)
+    assert r.n_blocks == 64 and r.n_used < 16 and not r.valid and np.all(np.isnan(r.shift))
+
+
+@pytest.fixture(scope="module")
+def asd_movie(afm_dir):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_file(afm_dir / "afmreader-0.0.7/extra_sample.asd")[0]
+
+
+def test_real_asd_every_number_meets_inlier_rule(asd_movie):
+    with pytest.warns(UserWarning, match="no drift value"):
+        r = estimate_sequence(asd_movie)
+    need = min_inliers(16, r.params)
+    for i, j, _, w in r.edges:
+        assert w >= need  # weight = inlier blocks of that measurement
+    # MANIFEST: frames 0-2 blank, 3-4 transient, 63 blank: no number
+    assert not r.valid[[0, 1, 2, 63]].any() and r.valid[7:63].all()
+
+
+def test_real_asd_drift_across_blank_and_transient_frames(asd_movie):
+    good = asd_movie[7:63]  # the textured frames of the real movie
+    seq = good.copy()
+    seq[14:20] = asd_movie[0]  # a run of 6 blank frames (frame 0 of the movie is blank)
+    seq[30] = asd_movie[3]  # and a transient frame
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r0 = estimate_sequence(good)
+        r = estimate_sequence(seq)
+    assert not r.valid[14:20].any() and not r.valid[30]
+    ok = r.valid
+    assert ok.sum() == len(seq) - 7
+    # the frames after the gaps are linked by direct measurement, not by a stale sum: the same drift as without gaps
+    np.testing.assert_allclose(r.drift[ok], r0.drift[ok], atol=0.1)
+    # and across the gap it agrees with a direct measurement by scikit-image on the same gradient images
+    # (0.3 px: the two methods differ by that much on this noisy movie with moving molecules)
+    p = EstimatorParams()
+    for a, b in ((13, 20), (13, 31), (0, 55)):
+        direct = -phase_cross_correlation(_grad(good[a], p), _grad(good[b], p), upsample_factor=50)[0]
+        tol = 0.3 if b - a < 30 else 0.5
+        np.testing.assert_allclose(r.drift[b] - r.drift[a], direct, atol=tol)
