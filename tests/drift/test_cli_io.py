@@ -97,7 +97,7 @@ def _err(capsys):
     (lambda d: np.save(d / "x.npy", np.zeros((1, 64, 64))), "only one frame"),
     (lambda d: np.save(d / "x.npy", np.random.default_rng(0).normal(size=(3, 6, 6))), "too small"),
     (lambda d: (d / "x.npy").write_bytes(b"\x93NUMPY garbage"), "cannot read"),
-    (lambda d: (d / "x.npy").write_text("hello"), "cannot read"),
+    (lambda d: (d / "x.npy").write_text("hello"), "content is not"),
 ], ids=["4d", "nan", "one_frame", "tiny", "truncated", "not_npy"])
 def test_bad_input_exit_2(make, match, tmp_path, capsys):
     make(tmp_path)

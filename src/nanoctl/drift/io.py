@@ -10,8 +10,16 @@ Formats (by file name ending):
   ``Aspect Ratio``) and the acquisition time (``\\Date``) are read from the file's text header.
 - ``.sxm`` (Nanonis STM): ``pySPM.SXM``, channel ``Z``; pixel size from the scan range, time from
   ``REC_DATE``/``REC_TIME``.
+- ``.gwy`` (Gwyddion, channel ``Height``), ``.ibw`` (Asylum/Igor, ``HeightTracee``), ``.jpk`` (JPK TIFF,
+  ``height_trace``), ``.stp`` / ``.top`` (WSxM / Nanotec, one channel), ``.topostats`` (HDF5, key ``image``):
+  AFMReader's loaders; square pixels of its nm-per-pixel scale, no frame time.
 - ``.tif``/``.tiff`` (single or multi-page): ``tifffile.imread``; ``.npy``: a stack ``(frames, rows, columns)``
-  or one frame. No metadata.
+  or one frame. No metadata and one channel: ``--channel`` is refused.
+
+Every file is sniffed by its content (magic bytes, or the structure of a text header) before a
+third-party parser sees it, so a file that is not what its extension says is refused at once; the
+parsers then run in a child process with a time limit (``READ_TIMEOUT_S``), so a file that makes a
+parser loop (pySPM's Bruker header loop never checks for the end of the file) cannot hang the caller.
 
 Several single-frame files are stacked in the order given. Pixel sizes and intervals given as options
 override the metadata (a calibration the user gives is taken as better); where neither exists they are
@@ -32,7 +40,12 @@ from nanoctl.errors import InputError
 
 __all__ = ["Stack", "load_stack", "read_file", "SUPPORTED"]
 
-SUPPORTED = (".asd", ".h5-jpk", ".spm", ".000-.999 (Bruker)", ".sxm", ".tif", ".tiff", ".npy")
+SUPPORTED = (".asd", ".gwy", ".ibw", ".jpk", ".h5-jpk", ".spm", ".000-.999 (Bruker)", ".stp", ".top", ".topostats",
+             ".sxm", ".tif", ".tiff", ".npy")
+READ_TIMEOUT_S = 60.0  # [s] a third-party parser still running after this is stopped and the file refused
+DEFAULT_CHANNELS = {"asd": "TP", "h5-jpk": "height_trace", "spm": "Height", "sxm": "Z", "gwy": "Height",
+                    "ibw": "HeightTracee", "jpk": "height_trace", "topostats": "image"}
+_SINGLE_CHANNEL = ("npy", "tif", "stp", "top")
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,7 +90,7 @@ def _kind(path: Path) -> str:
     if name.endswith(".h5-jpk"):
         return "h5-jpk"
     suf = path.suffix.lower()
-    if suf in (".asd", ".spm", ".sxm", ".npy"):
+    if suf in (".asd", ".spm", ".sxm", ".npy", ".gwy", ".ibw", ".jpk", ".stp", ".top", ".topostats"):
         return suf[1:]
     if suf in (".tif", ".tiff"):
         return "tif"
@@ -122,88 +135,229 @@ def _spm_meta(path: Path, shape: tuple[int, int]) -> tuple[tuple[float, float] |
     return px, t, notes
 
 
-def read_file(path: str | Path, *, channel: str | None = None) -> tuple[NDArray, tuple | None, NDArray | None,
-                                                                          str, str, list[str]]:
-    """Read one file: ``(frames (K, rows, cols), pixel_size or None, times or None, channel, unit, notes)``.
+_TIFF_MAGIC = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")
+_HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+
+
+def _sniff(path: Path, kind: str) -> None:
+    """Refuse a file whose content is not what its extension says, before any third-party parser sees it.
+
+    Magic bytes where the format has them (TIFF, HDF5, Gwyddion, NumPy, Nanonis); otherwise the structure of
+    the first bytes: the ``.asd`` file version, the Igor binary-wave version, the ``Image header size`` line
+    of ``.stp``/``.top``, and a Bruker text header that starts with ``\\*File list`` and ends with
+    ``\\*File list end`` (pySPM loops for ever on a Bruker header without its end line).
+    """
+    with open(path, "rb") as fh:
+        head = fh.read(2_000_000 if kind == "spm" else 256)
+    what = {"asd": "a high-speed AFM .asd file", "h5-jpk": "an HDF5 (.h5-jpk) file", "topostats": "an HDF5 (.topostats) file",
+            "spm": "a Bruker NanoScope file", "sxm": "a Nanonis .sxm file", "gwy": "a Gwyddion .gwy file",
+            "ibw": "an Igor binary wave (.ibw)", "jpk": "a JPK TIFF (.jpk) file", "tif": "a TIFF file",
+            "stp": "a WSxM .stp file", "top": "a .top file", "npy": "a NumPy .npy file"}[kind]
+    ok = True
+    if kind in ("h5-jpk", "topostats"):
+        ok = head.startswith(_HDF5_MAGIC)
+    elif kind in ("tif", "jpk"):
+        ok = head[:4] in _TIFF_MAGIC
+    elif kind == "gwy":
+        ok = head.startswith(b"GWYP")
+    elif kind == "npy":
+        ok = head.startswith(b"\x93NUMPY")
+    elif kind == "sxm":
+        ok = head.startswith(b":NANONIS_VERSION:")
+    elif kind == "asd":
+        ok = len(head) >= 200 and int.from_bytes(head[:4], "little") in (0, 1)  # file version 0 or 1
+    elif kind == "ibw":
+        ok = len(head) >= 64 and (int.from_bytes(head[:2], "little") in (1, 2, 3, 5)
+                                  or int.from_bytes(head[:2], "big") in (1, 2, 3, 5))
+    elif kind in ("stp", "top"):
+        ok = b"Image header size:" in head[:150]
+    elif kind == "spm":
+        first = head[:40]
+        ok = first.startswith(b"\\*") and b"File list" in first and b"\\*File list end" in head
+    if not ok:
+        raise InputError(f"{path}: the content is not {what} (checked before parsing); give a file of that "
+                         f"format or rename it to its real extension ({', '.join(SUPPORTED)}).")
+
+
+def _parse(path: Path, kind: str, channel: str | None) -> tuple:
+    """Run the third-party reader of ``kind``: ``(arr, px [m] or None, t [s] or None, channel, unit, notes)``."""
+    notes: list[str] = []
+    ch = channel or DEFAULT_CHANNELS.get(kind, "")
+    px = t = None
+    unit = "nm"
+    if kind == "tif":
+        import tifffile
+
+        arr, unit = tifffile.imread(path), ""
+    elif kind == "asd":
+        from AFMReader.asd import load_asd
+
+        _quiet_afmreader()
+        arr, _, meta = load_asd(path, ch)
+        px = (meta["y_nm"] / meta["y_pixels"] * 1e-9, meta["x_nm"] / meta["x_pixels"] * 1e-9)
+        t = np.arange(arr.shape[0]) * meta["frame_time"] * 1e-3
+        notes.append("pixel size and frame time from the .asd header")
+    elif kind == "h5-jpk":
+        from AFMReader.h5_jpk import load_h5jpk
+
+        _quiet_afmreader()
+        arr, nm_px, times = load_h5jpk(path, channel=ch)
+        px = (float(nm_px) * 1e-9, float(nm_px) * 1e-9)
+        t = np.array([float(times[k]) for k in sorted(times, key=lambda s: int(s.split()[-1]))])
+        notes.append("square pixels and frame times from the .h5-jpk file")
+    elif kind == "spm":
+        from AFMReader.spm import load_spm
+
+        _quiet_afmreader()
+        img, nm_px_x = load_spm(path, channel=ch)
+        arr = np.asarray(img)
+        px, t0, n = _spm_meta(path, arr.shape)
+        if px is None:
+            px = (float(nm_px_x) * 1e-9, float(nm_px_x) * 1e-9)
+            n = ["square pixels of AFMReader's x scale (no header Scan Size)"]
+        notes += n
+        t = None if t0 is None else np.array([t0])
+    elif kind in ("gwy", "ibw", "jpk", "stp", "top"):
+        import importlib
+
+        _quiet_afmreader()
+        mod = importlib.import_module(f"AFMReader.{kind}")
+        load = getattr(mod, f"load_{kind}")
+        img, nm_px = load(path) if kind in ("stp", "top") else load(path, channel=ch)
+        arr = np.asarray(img)
+        px = (float(nm_px) * 1e-9, float(nm_px) * 1e-9)
+        notes.append(f"square pixels of AFMReader's .{kind} scale")
+    elif kind == "topostats":
+        from AFMReader.topostats import load_topostats
+
+        _quiet_afmreader()
+        data = load_topostats(path)
+        if ch not in data or not isinstance(data[ch], np.ndarray):
+            arrays = sorted(k for k, v in data.items() if isinstance(v, np.ndarray) and v.ndim == 2)
+            raise InputError(f"{path}: channel {ch!r} not in the .topostats file; image keys: {', '.join(arrays)}.")
+        arr = np.asarray(data[ch])
+        nm_px = float(data["pixel_to_nm_scaling"])
+        px = (nm_px * 1e-9, nm_px * 1e-9)
+        notes.append("square pixels from pixel_to_nm_scaling")
+    else:  # sxm
+        import pySPM
+
+        s = pySPM.SXM(str(path))
+        img = s.get_channel(ch)
+        arr = np.asarray(img.pixels, dtype=float)
+        size = img.size["real"]
+        px = (size["y"] / arr.shape[0], size["x"] / arr.shape[1])
+        try:
+            stamp = " ".join(s.header["REC_DATE"][0]) + " " + " ".join(s.header["REC_TIME"][0])
+            t = np.array([_dt.datetime.strptime(stamp, "%d.%m.%Y %H:%M:%S").timestamp()])
+            notes.append("frame time from REC_DATE/REC_TIME")
+        except (KeyError, IndexError, ValueError):
+            pass
+        unit = "m"
+        notes.append("pixel size from the scan range")
+    return np.asarray(arr), px, t, ch, unit, notes
+
+
+def _child(conn, path: Path, kind: str, channel: str | None) -> None:  # pragma: no cover - runs in the child
+    try:
+        conn.send(("ok", _parse(path, kind, channel)))
+    except InputError as exc:
+        conn.send(("input", str(exc)))
+    except BaseException as exc:  # noqa: BLE001 - any reader failure is an unreadable input
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def _parse_bounded(path: Path, kind: str, channel: str | None, timeout_s: float) -> tuple:
+    """:func:`_parse` in a forked child process, stopped after ``timeout_s`` (in-process where fork is missing)."""
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods():  # pragma: no cover - not on Linux/macOS
+        try:
+            return _parse(path, kind, channel)
+        except InputError:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            return _fail(path, kind, channel, f"{type(exc).__name__}: {exc}")
+    _preload(kind)
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(send, path, kind, channel), daemon=True)
+    proc.start()
+    send.close()
+    try:
+        if not recv.poll(timeout_s):
+            raise InputError(f"{path}: the {kind} reader did not finish within {timeout_s:g} s; the file is not a "
+                             f"readable {kind} file (or is too large).")
+        try:
+            status, payload = recv.recv()
+        except EOFError:
+            return _fail(path, kind, channel, f"the reader process died (exit code {proc.exitcode})")
+    finally:
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+        recv.close()
+    if status == "ok":
+        return payload
+    if status == "input":
+        raise InputError(payload)
+    return _fail(path, kind, channel, payload)
+
+
+def _preload(kind: str) -> None:
+    """Import the reader's package here, once, so that each forked child does not import it again."""
+    import importlib
+
+    name = {"tif": "tifffile", "sxm": "pySPM", "h5-jpk": "AFMReader.h5_jpk"}.get(kind, f"AFMReader.{kind}")
+    try:
+        importlib.import_module(name)
+        if name.startswith("AFMReader"):
+            _quiet_afmreader()
+    except ImportError:  # the child reports it as an unreadable input, with the reason
+        pass
+
+
+def _fail(path: Path, kind: str, channel: str | None, why: str):
+    raise InputError(f"{path}: cannot read as {kind} (channel {channel or DEFAULT_CHANNELS.get(kind, 'default')}): "
+                     f"{why}".replace("\n", " "))
+
+
+def read_file(path: str | Path, *, channel: str | None = None, timeout_s: float | None = None
+              ) -> tuple[NDArray, tuple | None, NDArray | None, str, str, list[str]]:
+    """Read one file: ``(frames (K, rows, cols), pixel_size [m] or None, times [s] or None, channel, unit, notes)``.
+
+    Parameters
+    ----------
+    path : path
+    channel : str, optional
+        The channel (default per format, ``DEFAULT_CHANNELS``); refused for single-channel formats.
+    timeout_s : float, optional  [s]
+        Time limit of the third-party parser (default ``READ_TIMEOUT_S``).
 
     Raises
     ------
     InputError
-        Missing, unreadable or truncated file, or an unknown channel.
+        Missing, unreadable, truncated or mis-named file, a parser that does not finish, or an unknown channel.
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such file.")
     kind = _kind(path)
-    notes: list[str] = []
-    try:
-        if kind == "npy":
+    if channel is not None and kind in _SINGLE_CHANNEL:
+        raise InputError(f"--channel {channel}: {path.name} (.{kind}) holds one channel only; leave --channel out.")
+    _sniff(path, kind)
+    if kind == "npy":
+        try:
             arr = np.load(path, allow_pickle=False)
-            px = t = None
-            ch, unit = channel or "", ""
-        elif kind == "tif":
-            import tifffile
-
-            arr = tifffile.imread(path)
-            px = t = None
-            ch, unit = channel or "", ""
-        elif kind == "asd":
-            from AFMReader.asd import load_asd
-
-            _quiet_afmreader()
-            ch = channel or "TP"
-            arr, _, meta = load_asd(path, ch)
-            px = (meta["y_nm"] / meta["y_pixels"] * 1e-9, meta["x_nm"] / meta["x_pixels"] * 1e-9)
-            t = np.arange(arr.shape[0]) * meta["frame_time"] * 1e-3
-            unit = "nm"
-            notes.append("pixel size and frame time from the .asd header")
-        elif kind == "h5-jpk":
-            from AFMReader.h5_jpk import load_h5jpk
-
-            _quiet_afmreader()
-            ch = channel or "height_trace"
-            arr, nm_px, times = load_h5jpk(path, channel=ch)
-            px = (float(nm_px) * 1e-9, float(nm_px) * 1e-9)
-            t = np.array([float(times[k]) for k in sorted(times, key=lambda s: int(s.split()[-1]))])
-            unit = "nm"
-            notes.append("square pixels and frame times from the .h5-jpk file")
-        elif kind == "spm":
-            from AFMReader.spm import load_spm
-
-            _quiet_afmreader()
-            ch = channel or "Height"
-            img, nm_px_x = load_spm(path, channel=ch)
-            arr = np.asarray(img)
-            px, t0, n = _spm_meta(path, arr.shape)
-            if px is None:
-                px = (float(nm_px_x) * 1e-9, float(nm_px_x) * 1e-9)
-                n = ["square pixels of AFMReader's x scale (no header Scan Size)"]
-            notes += n
-            t = None if t0 is None else np.array([t0])
-            unit = "nm"
-        else:  # sxm
-            import pySPM
-
-            ch = channel or "Z"
-            s = pySPM.SXM(str(path))
-            img = s.get_channel(ch)
-            arr = np.asarray(img.pixels, dtype=float)
-            size = img.size["real"]
-            px = (size["y"] / arr.shape[0], size["x"] / arr.shape[1])
-            t = None
-            try:
-                stamp = " ".join(s.header["REC_DATE"][0]) + " " + " ".join(s.header["REC_TIME"][0])
-                t = np.array([_dt.datetime.strptime(stamp, "%d.%m.%Y %H:%M:%S").timestamp()])
-                notes.append("frame time from REC_DATE/REC_TIME")
-            except (KeyError, IndexError, ValueError):
-                pass
-            unit = "m"
-            notes.append("pixel size from the scan range")
-    except InputError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - any reader failure is an unreadable input
-        raise InputError(f"{path}: cannot read as {kind} (channel {channel or 'default'}): "
-                         f"{type(exc).__name__}: {exc}".replace("\n", " ")) from exc
+        except Exception as exc:  # noqa: BLE001 - any reader failure is an unreadable input
+            _fail(path, kind, channel, f"{type(exc).__name__}: {exc}")
+        px = t = None
+        ch, unit, notes = "", "", []
+    else:
+        arr, px, t, ch, unit, notes = _parse_bounded(path, kind, channel,
+                                                     READ_TIMEOUT_S if timeout_s is None else float(timeout_s))
     arr = np.asarray(arr)
     if arr.dtype.kind not in "fiu":
         raise InputError(f"{path}: expected numeric image data, got dtype {arr.dtype}.")
@@ -222,7 +376,7 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
     ----------
     paths : path or list of paths
     channel : str, optional
-        Reader channel (default per format: TP, height_trace, Height, Z).
+        Reader channel (default per format: ``DEFAULT_CHANNELS``; refused for single-channel formats).
     pixel_size_nm : float or (y, x), optional  [nm]
         Pixel size; overrides the metadata.
     interval_s : float, optional  [s]
