@@ -10,7 +10,8 @@ import pytest
 from nanoctl.cli.main import main
 from nanoctl.drift.simulate import DriftModel, simulate_sequence
 
-COLUMNS = ["frame", "time_s", "dx_px", "dy_px", "dx_nm", "dy_nm", "valid_blocks", "rejected_blocks", "quality"]
+COLUMNS = ["frame", "time_s", "dx_px", "dy_px", "dx_nm", "dy_nm", "valid_blocks", "rejected_blocks", "quality",
+           "residual_px"]
 
 
 def _data_dir() -> Path:

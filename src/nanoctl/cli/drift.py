@@ -1,21 +1,28 @@
-"""The ``nanoctl drift`` command group: ``estimate``, ``predict`` and ``watch`` (paper 2).
+"""The ``nanoctl drift`` command group: ``estimate``, ``correct``, ``predict`` and ``watch`` (paper 2).
 
 - ``estimate INPUT...``: drift of every frame relative to frame 0, written to ``DIR/drift.csv``
-  (columns ``frame, time_s, dx_px, dy_px, dx_nm, dy_nm, valid_blocks, rejected_blocks, quality``;
+  (columns ``frame, time_s, dx_px, dy_px, dx_nm, dy_nm, valid_blocks, rejected_blocks, quality,
+  residual_px``;
   ``dx_px > 0`` when features appear at a larger column index than in frame 0, ``dy_px > 0`` at a
   larger row index), ``DIR/drift.png``, the block vector field of one frame before and after
   rejection (``DIR/vectors.png``, Fig. 7, paper 2) and, with ``--registered``, the registered stack.
+- ``correct INPUT... --out DIR [--reference K] [--pad nan]``: the drift-corrected stack as a multi-page
+  float32 TIFF ``DIR/corrected.tif`` (every frame moved onto frame ``K`` by an exact sub-pixel shift; the
+  common area, or full NaN-padded frames with ``--pad nan``), with ``drift.csv`` and ``drift.png``.
 - ``predict DRIFT_CSV``: one-step-ahead predictions of each method and the sinc reconstruction
   (Figs. 10 and 11, paper 2).
-- ``watch FOLDER``: the live loop of Fig. 3, paper 2; ``--once`` processes what is there and exits.
+- ``watch FOLDER``: the live loop of Fig. 3, paper 2; ``--once`` processes what is there and exits;
+  ``--corrected`` appends each corrected frame to ``corrected.tif`` as it arrives.
 
-Bad input raises :class:`nanoctl.errors.InputError`; ``nanoctl.cli.main`` prints it as one line, exit 2.
+Options are checked, and the whole computation done, before anything is written: a bad option or input
+leaves the output folder as it was. Bad input raises :class:`nanoctl.errors.InputError`; ``nanoctl.cli.main`` prints it as one line, exit 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import os
 import time
 import warnings
 from pathlib import Path
@@ -26,7 +33,8 @@ from nanoctl.errors import InputError
 
 __all__ = ["register", "CSV_COLUMNS"]
 
-CSV_COLUMNS = ["frame", "time_s", "dx_px", "dy_px", "dx_nm", "dy_nm", "valid_blocks", "rejected_blocks", "quality"]
+CSV_COLUMNS = ["frame", "time_s", "dx_px", "dy_px", "dx_nm", "dy_nm", "valid_blocks", "rejected_blocks", "quality",
+               "residual_px"]
 _PRED_METHODS = ("last_value", "constant_velocity", "kalman_cv", "nn")
 
 
@@ -60,7 +68,7 @@ def _fmt(x: float) -> str:
     return "nan" if not np.isfinite(x) else f"{x:.6g}"
 
 
-def _rows(drift_px, t, px, n_used, n_rej, quality):
+def _rows(drift_px, t, px, n_used, n_rej, quality, residual):
     rows = []
     for k in range(drift_px.shape[0]):
         dy, dx = drift_px[k]
@@ -68,7 +76,7 @@ def _rows(drift_px, t, px, n_used, n_rej, quality):
         dy_nm = dy * px[0] * 1e9 if px is not None else np.nan
         tk = t[k] if t is not None else np.nan
         rows.append([str(k), _fmt(tk), _fmt(dx), _fmt(dy), _fmt(dx_nm), _fmt(dy_nm), str(int(n_used[k])),
-                     str(int(n_rej[k])), _fmt(quality[k])])
+                     str(int(n_rej[k])), _fmt(quality[k]), _fmt(residual[k])])
     return rows
 
 
@@ -120,49 +128,102 @@ def _drift_figure(t, drift_px, px, path: Path) -> None:
     save_figure(fig, path)
 
 
-def _register(frames: np.ndarray, drift_px: np.ndarray) -> np.ndarray:
-    from scipy.ndimage import shift as nd_shift
-
-    out = np.full_like(frames, np.nan)
-    for k in range(frames.shape[0]):
-        if np.all(np.isfinite(drift_px[k])):
-            out[k] = nd_shift(frames[k], -drift_px[k], order=3, mode="constant", cval=np.nan)
+def _out_dir(text: str, option: str = "--out") -> Path:
+    """The output folder: refused (one line) when it names an existing file or cannot be created; not created here."""
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{option} {out}: names an existing file; give a folder (it is created when missing).")
+    parent = next((q for q in [out, *out.parents] if q.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise InputError(f"{option} {out}: {parent} is a file, not a folder.")
+    if parent is not None and not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {out}: {parent} is not writable.")
     return out
 
 
-def _cmd_estimate(args: argparse.Namespace) -> int:
+def _estimate(args: argparse.Namespace):
+    """Load, check the options that need the stack, measure: ``(stack, result)``; nothing is written."""
     from nanoctl.drift.estimate import estimate_sequence
     from nanoctl.drift.io import load_stack
 
     stack = load_stack(args.inputs, channel=args.channel, pixel_size_nm=_pixel_size(args.pixel_size_nm),
                        interval_s=args.interval_s)
+    K = stack.frames.shape[0]
+    vk = getattr(args, "vector_frame", None)
+    if vk is not None and not (0 < vk < K):
+        raise InputError(f"--vector-frame must name a frame in 1..{K - 1}, got {vk}.")
+    ref = getattr(args, "reference", None)
+    if ref is not None and not (0 <= ref < K):
+        raise InputError(f"--reference must name a frame in 0..{K - 1}, got {ref}.")
     params = _params(args)
-    out = Path(args.out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = estimate_sequence(stack.frames, params)
     for w in caught:
         print(f"nanoctl: warning: {w.message}", flush=True)
-    rows = _rows(res.drift, stack.t, stack.pixel_size, res.n_used, res.n_rejected, res.quality)
+    return stack, res
+
+
+def _write_drift(out: Path, stack, res) -> None:
+    rows = _rows(res.drift, stack.t, stack.pixel_size, res.n_used, res.n_rejected, res.quality, res.residual)
     _write_csv(out / "drift.csv", CSV_COLUMNS, rows)
     _drift_figure(stack.t, res.drift, stack.pixel_size, out / "drift.png")
-    k = args.vector_frame
-    if k is None:
-        cand = [i for i in range(1, len(res.pairs)) if res.pairs[i] is not None]
-        k = max(cand, key=lambda i: (res.pairs[i].n_rejected, -i)) if cand else None
-    elif not (0 < k < len(res.pairs)) or res.pairs[k] is None:
-        raise InputError(f"--vector-frame must name a measured frame in 1..{len(res.pairs) - 1}, got {k}.")
-    if k is not None:
-        _vector_figure(res.pairs[k], stack.frames.shape[1:], out / "vectors.png", f"frame {k}")
-    if args.registered:
-        reg = _register(stack.frames, res.drift)
-        np.save(out / "registered.npy", reg)
+
+
+def _write_tiff(path: Path, stack: np.ndarray) -> None:
+    import tifffile
+
+    tifffile.imwrite(path, np.asarray(stack, dtype=np.float32), photometric="minisblack")
+
+
+def _summary(args, stack, res, out: Path, what: str) -> None:
     if not args.quiet:
         n_ok = int(res.valid.sum())
         px = stack.pixel_size
         pxs = f"{px[1] * 1e9:.4g} x {px[0] * 1e9:.4g} nm" if px else "unknown"
         print(f"[nanoctl] {len(stack.frames)} frames of {stack.frames.shape[1]} x {stack.frames.shape[2]} px "
-              f"(pixel {pxs}), {n_ok} with a drift value -> {out / 'drift.csv'}")
+              f"(pixel {pxs}), {n_ok} with a drift value -> {out / what}")
+
+
+def _cmd_estimate(args: argparse.Namespace) -> int:
+    from nanoctl.drift.correct import correct_stack
+
+    out = _out_dir(args.out)
+    stack, res = _estimate(args)
+    k = args.vector_frame
+    if k is None:
+        cand = [i for i in range(1, len(res.pairs)) if res.pairs[i] is not None]
+        k = max(cand, key=lambda i: (res.pairs[i].n_rejected, -i)) if cand else None
+    origin = max(res.origin, 0)
+    reg = correct_stack(stack.frames, res.drift, reference=origin, pad="nan") if args.registered and res.origin >= 0 \
+        else None
+    # everything is computed and checked: now write
+    out.mkdir(parents=True, exist_ok=True)
+    _write_drift(out, stack, res)
+    if k is not None:
+        _vector_figure(res.pairs[k], stack.frames.shape[1:], out / "vectors.png", f"frame {k}")
+    if reg is not None:
+        np.save(out / "registered.npy", reg.astype(np.float64))
+        _write_tiff(out / "registered.tif", reg)
+    _summary(args, stack, res, out, "drift.csv")
+    return 0
+
+
+def _cmd_correct(args: argparse.Namespace) -> int:
+    from nanoctl.drift.correct import correct_stack
+
+    out = _out_dir(args.out)
+    stack, res = _estimate(args)
+    if res.origin < 0:
+        raise InputError(f"{args.inputs[0]}: no frame pair could be measured; nothing to correct.")
+    ref = res.origin if args.reference is None else args.reference
+    corrected = correct_stack(stack.frames, res.drift, reference=ref, pad="nan" if args.pad == "nan" else "crop")
+    out.mkdir(parents=True, exist_ok=True)
+    _write_tiff(out / "corrected.tif", corrected)
+    _write_drift(out, stack, res)
+    if not args.quiet:
+        print(f"[nanoctl] {corrected.shape[0]} frames corrected onto frame {ref}, "
+              f"{corrected.shape[1]} x {corrected.shape[2]} px -> {out / 'corrected.tif'}")
     return 0
 
 
@@ -234,6 +295,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     from nanoctl.experiments.plotting import new_figure, save_figure
 
     path = Path(args.drift_csv)
+    out = _out_dir(args.out)
     data = _read_drift_csv(path)
     unit = "nm"
     dx, dy = data["dx_nm"], data["dy_nm"]
@@ -251,7 +313,6 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     scale = 1e-9 if unit == "nm" else 1.0  # predictors work in metres (Kalman noise levels are in m)
     d = np.column_stack([dx[ok], dy[ok]]) * scale
     temp = _read_temperature(Path(args.temperature), frames, t) if args.temperature else None
-    out = Path(args.out)
     preds = {}
     for name, pr in _predictors(temp is not None).items():
         preds[name] = one_step_predictions(pr, t, d, temperature=temp if name == "nn_temperature" else None)
@@ -333,6 +394,10 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder.")
     out_csv = Path(args.csv) if args.csv else folder / "drift_watch.csv"
+    if out_csv.is_dir():
+        raise InputError(f"--csv {out_csv}: names a folder; give a file name.")
+    _out_dir(str(out_csv.parent), "--csv")
+    corrected = out_csv.parent / "corrected.tif" if args.corrected else None
     px_opt = _pixel_size(args.pixel_size_nm)
     params = _params(args)
     state = TrackerState()
@@ -343,9 +408,12 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     out_csv.parent.mkdir(parents=True, exist_ok=True)
     with open(out_csv, "w", newline="") as fh:
         csv.writer(fh).writerow(header)
+    if corrected is not None and corrected.exists():
+        corrected.unlink()  # a new run: the pages are appended as the frames arrive
     t0 = None
     while True:
-        new = [p for p in _scan_files(folder) if p not in seen and p.resolve() != out_csv.resolve()]
+        skip = {out_csv.resolve()} | ({corrected.resolve()} if corrected is not None else set())
+        new = [p for p in _scan_files(folder) if p not in seen and p.resolve() not in skip]
         for p in new:
             try:
                 arr, px, t, _, _, _ = read_file(p, channel=args.channel)
@@ -366,7 +434,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
                     t0 = t[j] if t0 is None else t0
                     tk = float(t[j] - t0)
                 else:
-                    tk = float(k)
+                    tk = np.nan  # unknown: as `estimate` writes it (the predictor then counts in frames)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     state, d, pair = track(state, arr[j], params)
@@ -375,19 +443,26 @@ def _cmd_watch(args: argparse.Namespace) -> int:
                 n_rej = pair.n_rejected if pair else 0
                 q = pair.quality if pair else np.nan
                 nxt = (np.nan, np.nan)
+                if corrected is not None:
+                    import tifffile
+
+                    from nanoctl.drift.correct import shift_frame
+
+                    page = shift_frame(arr[j], -d) if np.all(np.isfinite(d)) else np.full(arr[j].shape, np.nan)
+                    tifffile.imwrite(corrected, page.astype(np.float32), photometric="minisblack", append=True)
                 if np.all(np.isfinite(d)) and px is not None:
-                    times.append(tk)
+                    times.append(tk if np.isfinite(tk) else float(k))
                     drifts.append([d[1] * pxs[1], d[0] * pxs[0]])
                     if len(times) >= 2 and np.all(np.diff(times) > 0):
                         predictor, nx = predictor.advance(np.array(times), np.array(drifts))
                         nxt = (nx[0] * 1e9, nx[1] * 1e9)
                 row = [str(k), _fmt(tk), _fmt(d[1]), _fmt(d[0]), _fmt(d[1] * pxs[1] * 1e9), _fmt(d[0] * pxs[0] * 1e9),
-                       str(n_used), str(n_rej), _fmt(q), _fmt(nxt[0]), _fmt(nxt[1]), p.name]
+                       str(n_used), str(n_rej), _fmt(q), "nan", _fmt(nxt[0]), _fmt(nxt[1]), p.name]
                 with open(out_csv, "a", newline="") as fh:
                     csv.writer(fh).writerow(row)
                 status = "" if np.all(np.isfinite(d)) else "  (no usable texture: no drift value)"
-                print(f"frame {k:4d} t={tk:9.2f} s  dx={row[2]:>9} px  dy={row[3]:>9} px  "
-                      f"next dx={row[9]:>9} nm{status}", flush=True)
+                print(f"frame {k:4d} t={_fmt(tk):>9} s  dx={row[2]:>9} px  dy={row[3]:>9} px  "
+                      f"next dx={row[10]:>9} nm{status}", flush=True)
         if args.once:
             break
         time.sleep(args.poll_s)
@@ -418,9 +493,21 @@ def register(subparsers) -> None:
     s.add_argument("--out", default="drift_out", metavar="DIR", help="output folder (default drift_out)")
     s.add_argument("--vector-frame", type=int, default=None, metavar="K",
                    help="frame whose block vector field is drawn (default: the one with most rejected blocks)")
-    s.add_argument("--registered", action="store_true", help="also write the registered stack (registered.npy)")
+    s.add_argument("--registered", action="store_true",
+                   help="also write the registered stack (registered.tif and .npy, NaN-padded, onto the origin frame)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_estimate)
+
+    s = sub.add_parser("correct", help="drift-corrected stack (multi-page float32 TIFF) with drift.csv and the plot")
+    s.add_argument("inputs", nargs="+", metavar="INPUT", help="a multi-frame file, or single-frame files in order")
+    _common(s)
+    s.add_argument("--out", default="drift_out", metavar="DIR", help="output folder (default drift_out)")
+    s.add_argument("--reference", type=int, default=None, metavar="K",
+                   help="frame the others are moved onto (default: the origin, frame 0 unless it is blank)")
+    s.add_argument("--pad", choices=("nan",), default=None,
+                   help="nan: keep the full frames, NaN where a frame has no data (default: the common area)")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=_cmd_correct)
 
     s = sub.add_parser("predict", help="one-step-ahead drift prediction and sinc reconstruction")
     s.add_argument("drift_csv", metavar="DRIFT_CSV", help="drift.csv written by `drift estimate`")
@@ -436,4 +523,6 @@ def register(subparsers) -> None:
     s.add_argument("--csv", default=None, help="output CSV (default FOLDER/drift_watch.csv)")
     s.add_argument("--once", action="store_true", help="process the files there now and exit")
     s.add_argument("--poll-s", type=float, default=2.0, help="seconds between folder scans")
+    s.add_argument("--corrected", action="store_true",
+                   help="append each frame, drift-corrected onto the origin, to corrected.tif beside the CSV")
     s.set_defaults(func=_cmd_watch)
