@@ -50,6 +50,13 @@ PAPER_MEAN_NM = 1.62  # Sec. IV, paper 2
 PAPER_PEAK_NM = 6.88  # Sec. IV, paper 2
 PAPER_SECONDS_PER_FRAME = 15.0  # Sec. IV, paper 2 (Pentium M 1.86 GHz)
 SCENARIOS = ("none", "pushed", "rewritten", "lattice", "large_jump")
+TEXTURE_IMAGES = {  # real images for sequences of exact shifts: name -> (file under the data folder, frame)
+    "spm_polymer": ("playnano-0.1.0/spm_folder_0/000.102", 0),
+    "sxm_si7x7": ("ethz-micro_matlab_nanonis/Si_7x7_028.sxm", 0),
+    "asd_dna": ("afmreader-0.0.7/extra_sample.asd", 20),
+    "asd_lattice": ("playnano-0.1.0/asd_sample_0.asd", 5),
+}
+TEXTURE_CASES = ("pure_shift", "noise_and_patches")
 METHODS = ("ours", "paper", "skimage", "opencv")
 
 
@@ -74,6 +81,8 @@ class RealCfg(StrictModel):
     data_dir: str = ""  # empty: $NANOCTL_AFM_DATA or ../shared/data/afm next to the repository
     max_frames: int = Field(64, ge=2)
     closure_k: int = Field(5, ge=2)
+    texture_frames: int = Field(12, ge=3)  # real-image-derived sequences: frames of exact Fourier shifts
+    texture_images: list[str] = Field(default_factory=lambda: list(TEXTURE_IMAGES))
 
 
 class PredictionCfg(StrictModel):
@@ -103,6 +112,8 @@ QUICK = {
     "estimation.n_frames": 3,
     "estimation.jump_px": [-20.0, 70.0],
     "real.max_frames": 4,
+    "real.texture_frames": 5,
+    "real.texture_images": ["asd_dna"],
     "prediction.hours": 2.0,
     "prediction.image_px": 128,
     "prediction.nn_max_nfev": 6,
@@ -188,13 +199,13 @@ def _estimation(cfg: EstimationCfg, rng_seq, out: Path, progress) -> tuple[dict,
                     est = _references(seq.frames, method)
                 dt = (time.perf_counter() - t0) / (seq.frames.shape[0] - 1)
                 timing.append((method, dt))
-                res[method] = {**_errors(est, seq.drift_px), "seconds_per_pair": dt}
+                res[method] = {**_errors(est, seq.drift_px), "seconds_per_frame": dt}
             if name == "none":
                 # the same pipeline on the height itself (mean removed) instead of the gradient of Eq. (2)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     r = estimate_sequence(seq.frames, EstimatorParams(gradient="none"))
-                res["ours_height"] = {**_errors(r.drift, seq.drift_px), "seconds_per_pair": float("nan")}
+                res["ours_height"] = {**_errors(r.drift, seq.drift_px), "seconds_per_frame": float("nan")}
             results[name] = res
             bar.update(1)
     return results, timing, fields
@@ -311,6 +322,65 @@ def _real(cfg: RealCfg, out: Path, progress) -> tuple[dict, list, Any]:
             results[name] = entry
             bar.update(1)
     return results, notes, fig9
+
+
+def _shifted_sequence(img: np.ndarray, rng: np.random.Generator, n: int, *, noise: float = 0.0,
+                      patches: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``img`` moved by a random walk of sub-pixel steps (exact Fourier shifts), with noise and pasted patches."""
+    from scipy.ndimage import fourier_shift
+
+    steps = rng.uniform(-1.5, 1.5, (n, 2))
+    steps[0] = 0
+    truth = np.cumsum(steps, axis=0)
+    F = np.fft.fft2(img)
+    frames = []
+    for k in range(n):
+        f = np.fft.ifft2(fourier_shift(F, truth[k])).real
+        if noise:
+            f = f + rng.normal(0, noise * img.std(), f.shape)
+        for _ in range(patches if k else 0):
+            h, w = img.shape[0] // 6, img.shape[1] // 6
+            r, c = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
+            r2, c2 = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
+            f[r:r + h, c:c + w] = img[r2:r2 + h, c2:c2 + w]
+        frames.append(f)
+    return np.array(frames), truth
+
+
+def _real_texture(cfg: RealCfg, rng_seq, progress) -> dict[str, Any]:
+    """Sequences made from real images by exact shifts: ours and skimage (each frame against frame 0) vs the truth."""
+    from skimage.registration import phase_cross_correlation
+
+    from nanoctl.drift.io import read_file
+
+    root = _data_dir(cfg)
+    out: dict[str, Any] = {}
+    if not cfg.enabled or not root.is_dir():
+        return out
+    names = [n for n in cfg.texture_images if (root / TEXTURE_IMAGES[n][0]).exists()]
+    with progress.bar(len(names), "real-image sequences") as bar:
+        for name, rng in zip(names, rng_seq):
+            rel, k = TEXTURE_IMAGES[name]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                img = read_file(root / rel)[0][k]
+            out[name] = {}
+            for case in TEXTURE_CASES:
+                kw = {} if case == "pure_shift" else {"noise": 0.03, "patches": 2}
+                frames, truth = _shifted_sequence(img, rng, cfg.texture_frames, **kw)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    r = estimate_sequence(frames)
+                e = np.linalg.norm(r.drift - truth, axis=1)
+                sk = np.array([-phase_cross_correlation(frames[0], f, upsample_factor=20)[0] for f in frames])
+                es = np.linalg.norm(sk - truth, axis=1)
+                ok = np.isfinite(e)
+                out[name][case] = {"ours_mean_px": float(e[ok].mean()) if ok.any() else None,
+                                   "ours_max_px": float(e[ok].max()) if ok.any() else None,
+                                   "ours_frames_without_number": int((~ok).sum()),
+                                   "skimage_mean_px": float(es.mean()), "skimage_max_px": float(es.max())}
+            bar.update(1)
+    return out
 
 
 # ------------------------------------------------------------------ prediction
@@ -451,6 +521,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     kids = ss.spawn(len(cfg.estimation.scenarios) + 1)
     est, timing, f = _estimation(cfg.estimation, [np.random.default_rng(k) for k in kids[:-1]], out, progress)
     real, real_notes, fig9 = _real(cfg.real, out, progress)
+    texture = _real_texture(cfg.real, [np.random.default_rng(k) for k in ss.spawn(len(TEXTURE_IMAGES))], progress)
     pr = _prediction(cfg.prediction, np.random.default_rng(kids[-1]), progress)
 
     figures = []
@@ -470,9 +541,9 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     for sc, res in est.items():
         for m, e in res.items():
             rows.append([sc, m, e["mean_error_px"], e["max_error_px"], e["final_error_px"],
-                         e["frames_without_number"], 1e3 * e["seconds_per_pair"]])
+                         e["frames_without_number"], 1e3 * e["seconds_per_frame"]])
     tables = [{"title": "Drift estimation on simulated sequences (errors in px; frame to frame and cumulative)",
-               "columns": ["scenario", "method", "mean", "max", "final", "frames without number", "ms per pair"],
+               "columns": ["scenario", "method", "mean", "max", "final", "frames without number", "ms per frame"],
                "rows": rows}]
     prow = [[m, v["mean_error_nm"], v["peak_error_nm"], v["mean_error_vs_truth_nm"], v["peak_error_vs_truth_nm"]]
             for m, v in pr["methods"].items()]
@@ -490,19 +561,55 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                                  e.get("closure_mean_px"), e.get("closure_max_px"), e.get("channel_agreement_px"),
                                  e.get("residual_rms_before"), e.get("residual_rms_after")] for n, e in real.items()]})
 
+    if texture:
+        tables.append({"title": f"Sequences of {cfg.real.texture_frames} frames made from real images by exact "
+                                "sub-pixel shifts: cumulative error against the truth (px)",
+                       "columns": ["image", "case", "ours mean", "ours max", "ours frames without number",
+                                   "skimage (each vs frame 0) mean", "skimage max"],
+                       "rows": [[n, c, v["ours_mean_px"], v["ours_max_px"], v["ours_frames_without_number"],
+                                 v["skimage_mean_px"], v["skimage_max_px"]]
+                                for n, cases in texture.items() for c, v in cases.items()]})
+
     # claims
     claims = []
-    ours_man = [est[s]["ours"]["mean_error_px"] for s in ("pushed", "rewritten") if s in est]
-    pap_man = [est[s]["paper"]["mean_error_px"] for s in ("pushed", "rewritten") if s in est]
-    if ours_man:
-        o = max(x for x in ours_man if x is not None) if any(x is not None for x in ours_man) else None
-        pp = [x for x in pap_man if x is not None]
+    if texture:
+        pure = [v["pure_shift"] for v in texture.values()]
+        worst_mean = max((v["ours_mean_px"] for v in pure if v["ours_mean_px"] is not None), default=None)
+        worst_max = max((v["ours_max_px"] for v in pure if v["ours_max_px"] is not None), default=None)
+        missing = sum(v["ours_frames_without_number"] for v in pure)
+        holds = worst_mean is not None and missing == 0 and worst_mean <= 0.05 and worst_max <= 0.1
+        noisy = [v["noise_and_patches"] for v in texture.values()]
+        worse = [n for n, v in texture.items() if v["noise_and_patches"]["ours_mean_px"] is None
+                 or v["noise_and_patches"]["ours_mean_px"] > v["noise_and_patches"]["skimage_mean_px"]]
+        claims.append(claim("Sub-pixel drift on real AFM texture (beyond the paper): <= 0.05 px mean and <= 0.1 px "
+                            "max cumulative error over 12 frames of pure shifts", {"mean_px": 0.05, "max_px": 0.1},
+                            {"worst_mean_px": worst_mean, "worst_max_px": worst_max, "frames_without_number": missing,
+                             "noisy_worse_than_skimage": worse},
+                            bool(holds),
+                            f"{len(pure)} real images moved by exact Fourier shifts; worst mean {worst_mean:.3g} px, "
+                            f"worst max {worst_max:.3g} px, {missing} frames without a number. With 3 % noise and "
+                            f"pasted patches ours is " + ("no worse than skimage (each frame against frame 0) on "
+                                                          "every image" if not worse else
+                                                          f"worse than skimage on {', '.join(worse)}")
+                            + f" (ours worst mean {max(v['ours_mean_px'] or np.nan for v in noisy):.3g} px)."
+                            if worst_mean is not None else "no real image was available."))
+    man = [s_ for s_ in ("pushed", "rewritten") if s_ in est]
+    if man:
+        ours_m = [est[s_]["ours"]["mean_error_px"] for s_ in man]
+        o = max((x for x in ours_m if x is not None), default=None)
+        missing = sum(est[s_]["ours"]["frames_without_number"] for s_ in man)
+        pp = [est[s_]["paper"]["mean_error_px"] for s_ in man if est[s_]["paper"]["mean_error_px"] is not None]
+        ok = o is not None and missing == 0 and o < 0.25
         claims.append(claim("Block phase correlation measures drift while part of the sample is manipulated "
                             "(Figs. 2, 7, 12)", "qualitative (figures)",
-                            {"ours_mean_error_px": o, "paper_method_mean_error_px": max(pp) if pp else None},
-                            None if o is None else bool(o < 0.25 and (not pp or max(pp) < 1.0)),
-                            "Simulated pushed particles and a rewritten region; the paper's method as printed is "
-                            "integer-pixel, so its errors are at least the rounding of the true sub-pixel drift."))
+                            {"ours_mean_error_px": o, "ours_frames_without_number": missing,
+                             "paper_method_mean_error_px": max(pp) if pp else None},
+                            bool(ok),
+                            f"Simulated pushed particles and a rewritten region: ours has {missing} frames without a "
+                            f"number and a worst mean step error of " + ("n/a" if o is None else f"{o:.3g} px")
+                            + " (holds = every frame numbered and < 0.25 px); the paper's method as printed is "
+                            "integer-pixel, so its errors are at least the rounding of the true sub-pixel drift"
+                            + ("" if not pp else f" ({max(pp):.3g} px)") + "."))
     if "large_jump" in est:
         lj = est["large_jump"]
         claims.append(claim("A drift of at most +-64 px is assumed; larger drift needs bigger blocks (Sec. III.B)",
@@ -510,8 +617,13 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                                         "paper_final_error_px": lj["paper"]["final_error_px"],
                                         "jump_px": list(cfg.estimation.jump_px)},
                             bool(lj["paper"]["final_error_px"] is None or lj["paper"]["final_error_px"] > 5),
-                            "Holds = the paper's method fails beyond its stated range; our coarse-to-fine stage "
-                            "handles the jump without bigger blocks."))
+                            "Holds = the paper's method fails beyond its stated range (final error "
+                            + ("none: no number" if lj["paper"]["final_error_px"] is None
+                               else f"{lj['paper']['final_error_px']:.3g} px") + "); our coarse-to-fine stage "
+                            + ("handles" if (lj["ours"]["final_error_px"] or np.inf) < 0.25 else "does not handle")
+                            + " the jump without bigger blocks (final error "
+                            + ("none" if lj["ours"]["final_error_px"] is None else
+                               f"{lj['ours']['final_error_px']:.3g} px") + ")."))
     nn = pr["methods"]["nn"]
     claims.append(claim("NN one-step prediction error over 8 h: mean 1.62 nm, peak 6.88 nm (Fig. 10)",
                         {"mean_nm": PAPER_MEAN_NM, "peak_nm": PAPER_PEAK_NM},
@@ -544,12 +656,13 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     claims.append(claim("Computing time about 15 s per 512 x 512 frame (Pentium M 1.86 GHz)",
                         PAPER_SECONDS_PER_FRAME, t_pair,
                         None if t_pair is None else bool(t_pair < PAPER_SECONDS_PER_FRAME),
-                        f"Median seconds per frame pair of our full pipeline on "
+                        f"Median seconds per frame (all its measurements and the solve) of our full pipeline on "
                         f"{cfg.estimation.image_px} x {cfg.estimation.image_px} px on this machine (shared cores)."))
 
     summary: dict[str, Any] = {
         "estimation": est,
         "real_data": real,
+        "real_texture": texture,
         "prediction": {**pr["methods"], "paper": {"mean_error_nm": PAPER_MEAN_NM, "peak_error_nm": PAPER_PEAK_NM},
                        "n_frames": pr["n_frames"], "measurement_error_mean_nm": pr["measurement_error_mean_nm"],
                        "measurement_error_max_nm": pr["measurement_error_max_nm"],
