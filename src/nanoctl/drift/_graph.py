@@ -8,7 +8,8 @@ to the origin solve
 
 (the normal equations are a weighted graph Laplacian, as in image mosaicking [1]_). Frames not
 connected to the origin get no number. An edge whose residual ``|m_ij - (d_j - d_i)|`` exceeds
-``max_disagreement_px`` is removed (the worst first, then the system is solved again); its later frame
+``max_disagreement_px`` is removed (the least supported first, i.e. the one with the smallest weight, then
+the largest residual; then the system is solved again); its later frame
 is flagged when fewer than two other measurements remain to tie it to the rest (one against one: its
 measurements disagree), so it gets no number and its other edges are dropped too. Each frame's residual is the weighted RMS residual of its edges (NaN with one edge:
 nothing to compare).
@@ -140,9 +141,12 @@ def solve_graph(K: int, edges: list[tuple[int, int, NDArray[np.float64], float]]
         d = _solve(K, ii[use], jj[use], m[use], w[use], origin, members)
         r = np.full(E, 0.0)
         r[use] = np.linalg.norm(m[use] - (d[jj[use]] - d[ii[use]]), axis=1)
-        worst = int(np.argmax(r))
-        if r[worst] <= max_disagreement_px:
+        bad = np.nonzero(r > max_disagreement_px)[0]
+        if bad.size == 0:
             break
+        # of the edges that disagree, the least supported goes first (fewest inliers; then the largest residual):
+        # artefacts such as a fixed scan pattern can make several weak measurements agree with each other
+        worst = int(bad[np.lexsort((-r[bad], w[bad]))[0]])
         # the worst edge goes; its later frame keeps its number when at least two other measurements still
         # tie it to the rest (a majority against one), else its measurements disagree: it and its edges go
         kept[worst] = False

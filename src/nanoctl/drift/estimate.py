@@ -99,7 +99,10 @@ class EstimatorParams:
         ... or matching it with fewer than this fraction of the inliers (or of the peak quality) of the
         keyframe's first match.
     old_keyframes : int
-        Earlier keyframes a frame is measured against when the current keyframe does not match.
+        Earlier keyframes a frame is measured against when the current keyframe does not match (well).
+    min_pair_overlap : float
+        A frame is not measured against a keyframe that the provisional drifts say overlaps it less than this
+        fraction of the image.
     max_disagreement_px : float  [px]
         A frame whose measurements disagree with the least-squares solution by more than this is flagged
         and gets no number.
@@ -129,6 +132,7 @@ class EstimatorParams:
     reanchor_overlap: float = 0.8
     reanchor_fraction: float = 0.5
     old_keyframes: int = 2
+    min_pair_overlap: float = 0.3
     max_disagreement_px: float = 0.5
 
     def __post_init__(self) -> None:
@@ -398,6 +402,63 @@ def _check_frame(f: ArrayLike, k: int, shape: tuple[int, int] | None, where: str
     return a
 
 
+def _drop_unconfirmed(K: int, edges: list, strong: float, tried: list[tuple[int, int]]
+                      ) -> tuple[list, NDArray[np.bool_]]:
+    """Drop the frames whose only valid measurement is weak (fewer than ``strong`` inliers) although they were
+    measured more than once (their other measurements failed and nothing confirms that one), and the weak
+    edges that alone join two groups of frames.
+
+    ``tried`` lists every pair measured (valid or not). Returns the remaining edges and the frames dropped
+    (flagged: no number).
+    """
+    attempts = np.bincount(np.array([f for pr in tried for f in pr], dtype=np.int64), minlength=K)
+    drop = np.zeros(K, dtype=bool)
+    while True:
+        cnt = np.zeros(K, dtype=np.int64)
+        for i, j, _, _ in edges:
+            cnt[i] += 1
+            cnt[j] += 1
+        new = [f for i, j, _, w in edges for f in (i, j)
+               if cnt[f] == 1 and w < strong and attempts[f] >= 2 and not drop[f]]
+        if not new:
+            break
+        drop[new] = True
+        edges = [e for e in edges if not (drop[e[0]] or drop[e[1]])]
+    # weak edges between groups of frames joined by strong edges are trusted only where at least two of them join
+    # the same two groups (then the solve checks them against each other); a lone weak link leaves the groups
+    # apart, and the smaller gets no number (nothing one could check links it to the origin)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    st = [(i, j) for i, j, _, w in edges if w >= strong]
+    ii = np.array([e[0] for e in st], dtype=np.int64)
+    jj = np.array([e[1] for e in st], dtype=np.int64)
+    _, lab = connected_components(coo_matrix((np.ones(ii.size), (ii, jj)), shape=(K, K)), directed=False)
+    pairs: dict[tuple[int, int], int] = {}
+    for i, j, _, w in edges:
+        if w < strong and lab[i] != lab[j]:
+            key = (min(lab[i], lab[j]), max(lab[i], lab[j]))
+            pairs[key] = pairs.get(key, 0) + 1
+    across: dict[tuple[int, int], int] = {}  # pairs measured between two groups, valid or not
+    for i, j in tried:
+        if lab[i] != lab[j]:
+            key = (min(lab[i], lab[j]), max(lab[i], lab[j]))
+            across[key] = across.get(key, 0) + 1
+
+    def trusted(i, j, w):
+        if w >= strong or lab[i] == lab[j]:
+            return True
+        key = (min(lab[i], lab[j]), max(lab[i], lab[j]))
+        return pairs[key] >= 2 or across[key] == 1  # a lone weak link stays when it was the only one tried
+
+    keep = [trusted(i, j, w) for i, j, _, w in edges]
+    return [e for e, u in zip(edges, keep) if u], drop
+
+
+_NOT_MEASURED = PairResult(np.full(2, np.nan), False, 0, 0, 0, 0, 0.0, (0, 0), np.zeros((0, 2)),
+                           np.zeros(0, dtype=bool), np.zeros((0, 2)), "not measured: predicted overlap too small")
+
+
 class _Linker:
     """Measures each new frame against references and keeps the graph of pairwise measurements (streaming).
 
@@ -432,11 +493,14 @@ class _Linker:
         self.keys: list[int] = []
         self.linked: set[int] = set()
         self.edges: list[tuple[int, int, NDArray[np.float64], float]] = []
+        self.attempts: list[tuple[int, int]] = []  # every pair measured, valid or not
+        self.est: dict[int, NDArray[np.float64]] = {}  # provisional (causal) drift of each frame
         self.ref: list[int] = []
         self.pairs: list = []
 
     def _measure(self, i: int, j: int) -> PairResult:
         p = self.p
+        self.attempts.append((i, j))
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=self.spectra.get(i),
                            cur_spectra=self.spectra.get(j))
         self.spectra[j] = cs
@@ -469,24 +533,35 @@ class _Linker:
         R, C = self.shape
         if self.key < 0:
             self.key = k
+            self.est[k] = np.zeros(2)
             self.keys.append(k)
             self.ref.append(-1)
             self.pairs.append(None)
             return k
-        rk = self._measure(self.key, k)
-        best, best_ref = (rk, self.key) if rk.valid else (None, -1)
+        strong = self._strong()
+        # frames predicted (from the previous frame's provisional drift) to overlap k too little are not measured
+        # against it: a match there could only be an artefact (fixed scan pattern, a lattice alias)
+        rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
+        found = [(self.key, rk)] if rk.valid else []
         rp = None
         if k - 1 != self.key:
             rp = self._measure(k - 1, k)
-            if best is None and rp.valid:
-                best, best_ref = rp, k - 1
-        if not rk.valid:
-            for o in [x for x in reversed(self.keys) if x != self.key and x in self.grads][:p.old_keyframes]:
+            if rp.valid:
+                found.append((k - 1, rp))
+        if not rk.valid or rk.n_used < strong:
+            # the keyframe does not match (well): measure directly against the keyframes before it
+            for o in [x for x in reversed(self.keys) if x not in (self.key, k - 1) and x in self.grads
+                      and self._may_overlap(x, k)][:p.old_keyframes]:
                 ro = self._measure(o, k)
                 if ro.valid:
-                    best, best_ref = ro, o
-                    break
-        if rk.valid:
+                    found.append((o, ro))
+                    if ro.n_used >= strong:
+                        break
+        best_ref, best = (-1, None)
+        if found:
+            best_ref, best = (self.key, rk) if rk.valid and rk.n_used >= strong else max(
+                found, key=lambda x: x[1].n_used)
+        if rk.valid and rk.n_used >= strong:
             if self.key_ref is None:
                 self.key_ref = (rk.n_used, rk.quality)
             dy, dx = rk.shift
@@ -498,16 +573,32 @@ class _Linker:
             if (overlap < p.reanchor_overlap or rk.n_used < p.reanchor_fraction * ref_n
                     or rk.quality < p.reanchor_fraction * ref_q):
                 self._new_key(k)
-        elif best is not None:
-            self._new_key(k)  # k matches other frames but not the keyframe: it anchors what follows
-        elif self.key not in self.linked:
+        elif best is not None and best.n_used >= strong:
+            self._new_key(k)  # k matches other frames well but not the keyframe: it anchors what follows
+        elif not found and self.key not in self.linked:
             # the keyframe never matched anything (a blank first frame): it is replaced, not kept
             self.keys.remove(self.key)
             self._new_key(k)
+            self.est[k] = np.zeros(2)  # a provisional origin
+        # otherwise (only weak matches, or none) the keyframe stays: the next frames are measured against it
         self.ref.append(best_ref)
-        self.pairs.append(best if best is not None else rk)
+        self.pairs.append(best if best is not None else (rk if rk is not _NOT_MEASURED else rp))
+        self.est[k] = self.est[best_ref] + best.shift if best is not None and best_ref in self.est else np.nan
         self._forget(k)
         return k
+
+    def _strong(self) -> int:
+        """Inliers of a strong match: twice the inlier rule (at most all blocks)."""
+        return min(2 * min_inliers(self.lay.n_blocks, self.p), self.lay.n_blocks)
+
+    def _may_overlap(self, i: int, k: int) -> bool:
+        """False when the provisional drifts put frame ``i`` and the previous frame ``k - 1`` less than
+        ``params.min_pair_overlap`` of the image apart (unknown drifts: True)."""
+        d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
+        if not np.all(np.isfinite(d)):
+            return True
+        R, C = self.shape
+        return max(0.0, 1 - abs(d[0]) / R) * max(0.0, 1 - abs(d[1]) / C) >= self.p.min_pair_overlap
 
     def _new_key(self, k: int) -> None:
         self.key = k
@@ -524,7 +615,9 @@ class _Linker:
     def result(self) -> SequenceResult:
         """Solve the graph of measurements for the drift of every frame."""
         K, p = self.K, self.p
-        sol = solve_graph(K, self.edges, max_disagreement_px=p.max_disagreement_px)
+        edges, unconfirmed = _drop_unconfirmed(K, self.edges, self._strong() if self.lay else 0, self.attempts)
+        sol = solve_graph(K, edges, max_disagreement_px=p.max_disagreement_px)
+        sol = dataclasses.replace(sol, flagged=sol.flagged | unconfirmed)
         steps = np.full((K, 2), np.nan)
         ref = np.array(self.ref, dtype=np.int64)
         n_used = np.zeros(K, dtype=np.int64)
@@ -537,7 +630,7 @@ class _Linker:
                 if r.valid:
                     steps[k] = r.shift
         valid = np.all(np.isfinite(sol.drift), axis=1)
-        kept = [e for e, u in zip(self.edges, sol.kept) if u]
+        kept = [e for e, u in zip(edges, sol.kept) if u]
         return SequenceResult(sol.drift, steps, ref, valid, n_used, n_rej, n_blank, quality, sol.origin,
                               list(self.pairs), p, sol.residual, sol.flagged, list(self.keys), kept)
 

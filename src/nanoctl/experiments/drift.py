@@ -629,16 +629,18 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                         {"mean_nm": PAPER_MEAN_NM, "peak_nm": PAPER_PEAK_NM},
                         {"mean_nm": nn["mean_error_nm"], "peak_nm": nn["peak_error_nm"]},
                         bool(nn["mean_error_nm"] <= PAPER_MEAN_NM and nn["peak_error_nm"] <= PAPER_PEAK_NM),
-                        "Our simulated drift (slowly varying velocity, our choice of amplitude and period) measured "
-                        "by our pipeline on simulated images; the paper's series is a real Au-on-mica run we do "
-                        "not have, so the comparison is indicative only."))
+                        f"NN mean {nn['mean_error_nm']:.3g} nm, peak {nn['peak_error_nm']:.3g} nm against the paper's "
+                        f"{PAPER_MEAN_NM} / {PAPER_PEAK_NM} nm, on our simulated drift (slowly varying velocity, our "
+                        "choice of amplitude and period) measured by our pipeline on simulated images; the paper's "
+                        "series is a real Au-on-mica run we do not have, so the comparison is indicative only."))
     kf = pr["methods"]["kalman_cv"]
     claims.append(claim("The NN predictor is preferable to a Kalman filter whose model must be identified "
                         "beforehand (Sec. III.C)", "argued, no numbers",
                         {"nn_mean_nm": nn["mean_error_nm"], "kalman_mean_nm": kf["mean_error_nm"],
                          "constant_velocity_mean_nm": pr["methods"]["constant_velocity"]["mean_error_nm"]},
                         bool(nn["mean_error_nm"] <= kf["mean_error_nm"]),
-                        "Kalman filter with our fixed noise levels (not tuned to this series). Plain constant "
+                        f"NN mean {nn['mean_error_nm']:.3g} nm, Kalman {kf['mean_error_nm']:.3g} nm (our fixed noise "
+                        "levels, not tuned to this series). Plain constant "
                         "velocity is " + ("better than" if pr["methods"]["constant_velocity"]["mean_error_nm"]
                                           < nn["mean_error_nm"] else "no better than") + " the NN on this smooth "
                         "simulated drift; the NN with the temperature input is worse (our temperature carries the "
@@ -649,14 +651,17 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                             "and offsets they remove (Sec. III.A)", "qualitative",
                             {"gradient_mean_error_px": g["mean_error_px"], "height_mean_error_px": h["mean_error_px"]},
                             None if h["mean_error_px"] is None else bool(g["mean_error_px"] <= h["mean_error_px"]),
-                            "Same pipeline, same simulated frames (z drift 0.005 nm/s and scan-line offsets of "
-                            "0.05 nm rms, which the horizontal gradient cancels); height only has its mean removed."))
+                            f"Mean step error {g['mean_error_px']:.3g} px on the gradient, "
+                            + ("n/a" if h["mean_error_px"] is None else f"{h['mean_error_px']:.3g} px")
+                            + " on the height (mean removed); same pipeline, same simulated frames (z drift "
+                            "0.005 nm/s and scan-line offsets of 0.05 nm rms, which the horizontal gradient cancels)."))
     ours_t = [dt for m, dt in timing if m == "ours"]
     t_pair = float(np.median(ours_t)) if ours_t else None
     claims.append(claim("Computing time about 15 s per 512 x 512 frame (Pentium M 1.86 GHz)",
                         PAPER_SECONDS_PER_FRAME, t_pair,
                         None if t_pair is None else bool(t_pair < PAPER_SECONDS_PER_FRAME),
-                        f"Median seconds per frame (all its measurements and the solve) of our full pipeline on "
+                        ("n/a" if t_pair is None else f"{1e3 * t_pair:.3g} ms: ")
+                        + f"median seconds per frame (all its measurements and the solve) of our full pipeline on "
                         f"{cfg.estimation.image_px} x {cfg.estimation.image_px} px on this machine (shared cores)."))
 
     summary: dict[str, Any] = {
