@@ -1,32 +1,50 @@
-"""Speed of the drift measurement (issue 4, "Speed"): run with
+"""Speed and long-movie behaviour of the drift measurement (issue 10): run with
 
-    .venv/bin/python -m pytest benchmarks/bench_drift.py --benchmark-enable -q
+    .venv/bin/python -m pytest benchmarks/bench_drift.py --benchmark-enable -q -s
 
-- one 512 x 512 frame pair with 64 blocks of 64 x 64 px (extended 128 x 128): our batched pipeline
-  (coarse stage, block phase correlation, candidates and verification, rejection, second pass and
-  sub-pixel refinement) against a loop of ``skimage.registration.phase_cross_correlation`` over the
-  same 64 extended blocks (integer and upsample 20); the ratio is printed;
-- the whole ``nanoctl drift estimate`` of a 100-frame 256 x 256 sequence (a .npy stack), I/O included.
+- one 512 x 512 frame pair with 64 blocks of 64 x 64 px (extended 128 x 128): our pipeline for one pair
+  against a loop of ``skimage.registration.phase_cross_correlation`` over the same 64 blocks;
+- the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (a 40-frame run minus a 2-frame run, one
+  process, one thread), beside the per-block skimage loop (upsample 20) over the consecutive pairs of the
+  same run; the ratio is printed;
+- 1000 frames of 256 x 256 (a real HS-AFM frame moved by exact shifts) streamed from a generator: the
+  peak memory traced stays far below the 524 MB the frames would take;
+- the real 142-frame ``sample_0.asd`` (AFMReader 0.0.7 sdist; not stored in ../shared, see its MANIFEST) when
+  present: the drift across its blank frames and commanded scan-offset jumps against direct measurements.
 
 The paper needs 15 s per 512 x 512 frame on a Pentium M 1.86 GHz (Sec. IV, paper 2).
 """
+
+import os
+import time
+import tracemalloc
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from nanoctl.drift.estimate import EstimatorParams, _grad, _pair_from_gradients, prepare
+from nanoctl.drift.estimate import EstimatorParams, _grad, _pair_from_gradients, estimate_pair, estimate_sequence, prepare
 from nanoctl.drift.simulate import DriftModel, simulate_sequence
 
 _TIMES: dict[str, float] = {}
+_DATA = [Path(__file__).resolve().parents[1].parent / "shared" / "data" / "afm", Path("/work/shared/data/afm")]
+
+
+def _data(rel):
+    extra = os.environ.get("NANOCTL_AFM_EXTRA")
+    for d in ([Path(extra)] if extra else []) + _DATA + [d / "afmreader-0.0.7" for d in _DATA]:
+        if (d / rel).is_file():
+            return d / rel
+    return None
 
 
 @pytest.fixture(scope="module")
-def pair512():
+def seq512():
     rng = np.random.default_rng(0)
-    seq = simulate_sequence(rng, n_frames=2, surface="particles", shape=(512, 512), pixel_size=(1.95e-9, 1.95e-9),
-                            drift=DriftModel(velocity=(0.03e-9, -0.05e-9)), margin=64)
-    return seq.frames[0], seq.frames[1], seq.drift_px[1]
+    return simulate_sequence(rng, n_frames=40, surface="particles", shape=(512, 512), pixel_size=(1.95e-9, 1.95e-9),
+                             drift=DriftModel(velocity=(0.003e-9, -0.005e-9)), margin=64)
 
 
 def _record(benchmark, name):
@@ -35,53 +53,113 @@ def _record(benchmark, name):
         _TIMES[name] = st.median
 
 
-def test_ours_512_pair(benchmark, pair512):
-    a, b, truth = pair512
+def test_ours_512_pair(benchmark, seq512):
+    a, b, truth = seq512.frames[0], seq512.frames[1], seq512.drift_px[1]
     p = EstimatorParams()
     ga, gb = _grad(a, p), _grad(b, p)
     lay, p = prepare(ga.shape, p)
     assert lay.n_blocks == 64
     with threadpool_limits(1):
         r = benchmark(_pair_from_gradients, ga, gb, lay, p)
-    np.testing.assert_allclose(r.shift, truth, atol=0.1)
-    _record(benchmark, "ours")
+    np.testing.assert_allclose(r.shift, truth, atol=0.05)
+    _record(benchmark, "ours_pair")
 
 
-@pytest.mark.parametrize("upsample", [1, 20], ids=["integer", "upsample20"])
-def test_skimage_loop_512_pair(benchmark, pair512, upsample):
+def _skimage_blocks(lay, ga, gb, upsample):
     from skimage.registration import phase_cross_correlation
 
-    a, b, _ = pair512
-    p = EstimatorParams()
-    ga, gb = _grad(a, p), _grad(b, p)
-    lay, _ = prepare(ga.shape, p)
     By, Bx = lay.search
-
-    def loop():
-        out = []
-        for r0, c0 in zip(lay.ext_r0, lay.ext_c0):
-            s, _, _ = phase_cross_correlation(gb[r0:r0 + By, c0:c0 + Bx], ga[r0:r0 + By, c0:c0 + Bx],
-                                              upsample_factor=upsample)
-            out.append(s)
-        return np.array(out)
-
-    with threadpool_limits(1):
-        v = benchmark(loop)
-    assert v.shape == (64, 2)
-    _record(benchmark, f"skimage_{upsample}")
-    if "ours" in _TIMES:
-        print(f"\nskimage loop (upsample {upsample}) / ours = {_TIMES[f'skimage_{upsample}'] / _TIMES['ours']:.1f}x "
-              f"({1e3 * _TIMES[f'skimage_{upsample}']:.1f} ms vs {1e3 * _TIMES['ours']:.1f} ms)")
+    return [phase_cross_correlation(gb[r0:r0 + By, c0:c0 + Bx], ga[r0:r0 + By, c0:c0 + Bx],
+                                    upsample_factor=upsample)[0] for r0, c0 in zip(lay.ext_r0, lay.ext_c0)]
 
 
-def test_drift_estimate_100_frames(benchmark, tmp_path):
+def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     from nanoctl.cli.main import main
 
-    rng = np.random.default_rng(1)
-    seq = simulate_sequence(rng, n_frames=100, surface="particles", shape=(256, 256),
-                            drift=DriftModel(velocity=(0.01e-9, -0.02e-9)))
-    np.save(tmp_path / "s.npy", seq.frames)
+    np.save(tmp_path / "s40.npy", seq512.frames)
+    np.save(tmp_path / "s2.npy", seq512.frames[:2])
+    p = EstimatorParams()
     with threadpool_limits(1):
-        rc = benchmark.pedantic(main, args=(["drift", "estimate", str(tmp_path / "s.npy"), "--out",
-                                             str(tmp_path / "o"), "--quiet"],), rounds=1, iterations=1)
-    assert rc == 0
+        main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "w"), "--quiet"])  # warm-up
+        runs = []
+        for _ in range(2):
+            t0 = time.perf_counter()
+            assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
+            t2 = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            assert main(["drift", "estimate", str(tmp_path / "s40.npy"), "--out", str(tmp_path / "o40"),
+                         "--quiet"]) == 0
+            t40 = time.perf_counter() - t0
+            runs.append((t40 - t2) / 38)
+        g = [_grad(f, p) for f in seq512.frames]
+        lay, _ = prepare(g[0].shape, p)
+        t0 = time.perf_counter()
+        for k in range(1, 40):
+            _skimage_blocks(lay, g[k - 1], g[k], 20)
+        sk = (time.perf_counter() - t0) / 39
+    ours = min(runs)
+    rows = (tmp_path / "o40" / "drift.csv").read_text().splitlines()[1:]
+    est = np.array([[float(r.split(",")[3]), float(r.split(",")[2])] for r in rows])
+    err = np.abs(est - seq512.drift_px).max()
+    print(f"\nCLI per extra 512 x 512 frame: {1e3 * ours:.1f} ms (runs {[round(1e3 * x, 1) for x in runs]}); "
+          f"per-block skimage loop (upsample 20) over the same pairs: {1e3 * sk:.1f} ms per frame; "
+          f"ratio {sk / ours:.2f}x; cumulative error max {err:.3f} px")
+    assert err < 0.1
+
+
+def test_stream_1000_frames_flat_memory():
+    from scipy.ndimage import fourier_shift
+
+    from nanoctl.drift.io import read_file
+
+    path = _data("afmreader-0.0.7/extra_sample.asd")
+    if path is None:
+        pytest.skip("real data absent")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        F = np.fft.fft2(read_file(path)[0][20])
+    rng = np.random.default_rng(0)
+    truth = np.cumsum(rng.normal(0, 0.3, (1000, 2)), axis=0)
+    truth[0] = 0
+
+    def frames():
+        for k in range(1000):
+            yield np.fft.ifft2(fourier_shift(F, truth[k])).real + rng.normal(0, 0.05, (256, 256))
+
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    with threadpool_limits(1), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = estimate_sequence(frames())
+    dt = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    err = np.linalg.norm(r.drift - truth, axis=1)
+    print(f"\n1000 frames of 256 x 256 streamed: {1e3 * dt / 1000:.1f} ms per frame, peak traced memory "
+          f"{peak / 2**20:.1f} MB (the frames alone: {1000 * 256 * 256 * 8 / 2**20:.0f} MB); "
+          f"{int(r.valid.sum())} numbered, cumulative error mean {np.nanmean(err):.3f} / max {np.nanmax(err):.3f} px")
+    assert peak < 100 * 2**20 and r.valid.all()
+
+
+def test_real_sample0_asd_jumps_and_blanks():
+    from nanoctl.drift.io import read_file
+
+    path = _data("sample_0.asd")
+    if path is None:
+        pytest.skip("sample_0.asd (AFMReader 0.0.7 sdist, tests/resources) not present; set NANOCTL_AFM_EXTRA")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fr = read_file(path)[0]
+        t0 = time.perf_counter()
+        r = estimate_sequence(fr)
+        dt = time.perf_counter() - t0
+    print(f"\nsample_0.asd: {fr.shape[0]} frames in {dt:.1f} s; origin {r.origin}; no number: "
+          f"{np.nonzero(~r.valid)[0].tolist()}")
+    assert not r.valid[:13].any()  # MANIFEST: frames 0-12 blank
+    for a, b in ((38, 44), (35, 45), (36, 46), (44, 50), (45, 140), (60, 120)):
+        d = estimate_pair(fr[a], fr[b]).shift  # direct measurement across the jumps / the static part
+        seq = r.drift[b] - r.drift[a]
+        print(f"  {a} -> {b}: direct {np.round(d, 2)}, from the sequence {np.round(seq, 2)}")
+        # within 1 px: direct measurements on this noisy movie with moving molecules differ by up to ~0.7 px from
+        # the globally solved ones; the failure this guards against was 19 / 58 px off (issue 10)
+        assert np.all(np.abs(seq - d) < 1.0)

@@ -410,6 +410,9 @@ def _prediction(cfg: PredictionCfg, rng: np.random.Generator, progress) -> dict[
     out: dict[str, Any] = {}
     series = {}
     start = 20  # errors after the offline training on the first 20 measurements (Sec. IV, paper 2)
+    if tt.size <= start:
+        raise ValueError(f"prediction: only {tt.size} of {n} simulated frames got a drift value; the one-step "
+                         f"errors need more than {start} (use a larger prediction.image_px or a slower drift)")
     with progress.bar(len(preds), "drift prediction") as bar:
         for name, p in preds.items():
             t0 = time.perf_counter()
