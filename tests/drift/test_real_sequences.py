@@ -134,3 +134,42 @@ def test_real_asd_drift_across_blank_and_transient_frames(asd_movie):
         direct = -phase_cross_correlation(_grad(good[a], p), _grad(good[b], p), upsample_factor=50)[0]
         tol = 0.3 if b - a < 30 else 0.5
         np.testing.assert_allclose(r.drift[b] - r.drift[a], direct, atol=tol)
+
+
+def manipulated_sequence(img, *, n=12, seed=0, keep=0.3, cell=32, noise=0.03):
+    """70 % of the sample's 32 px cells rewritten in every frame (content pasted from elsewhere in the image), on
+    the sample itself, which then drifts by exact sub-pixel shifts: ``keep`` of the area stays unchanged."""
+    rng = np.random.default_rng(seed)
+    steps = rng.uniform(-1.5, 1.5, (n, 2))
+    steps[0] = 0
+    truth = np.cumsum(steps, axis=0)
+    R, C = img.shape
+    gy, gx = R // cell, C // cell
+    changed = np.ones(gy * gx, bool)
+    changed[rng.permutation(gy * gx)[:int(np.ceil(keep * gy * gx))]] = False
+    changed = changed.reshape(gy, gx)
+    frames = []
+    for k in range(n):
+        sample = img.copy()
+        for i, j in zip(*np.nonzero(changed)) if k else ():
+            r2, c2 = rng.integers(0, R - cell), rng.integers(0, C - cell)
+            sample[i * cell:(i + 1) * cell, j * cell:(j + 1) * cell] = img[r2:r2 + cell, c2:c2 + cell]
+        f = np.fft.ifft2(fourier_shift(np.fft.fft2(sample), truth[k])).real
+        frames.append(f + rng.normal(0, noise * img.std(), img.shape))
+    return np.array(frames), truth, 1 - changed.mean()
+
+
+@pytest.mark.parametrize("name", ["asd_dna", "asd_lattice"])
+def test_heavy_manipulation_30_percent_unchanged(name, afm_dir):
+    # Known gap (docs/drift.md): on the Bruker polymer one frame of 12 gets no number and the error reaches
+    # 0.23 px; on the Si(7x7) lattice (pasted lattice content, period aliases) 5 frames get none
+    rel, k = IMAGES[name]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        img = read_file(afm_dir / rel)[0][k]
+    frames, truth, kept = manipulated_sequence(img)
+    assert kept >= 0.3
+    r = estimate_sequence(frames)
+    assert r.valid.all()  # every frame gets a number
+    err = np.linalg.norm(r.drift - truth, axis=1)
+    assert err.max() <= 0.1, err
