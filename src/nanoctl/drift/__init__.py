@@ -11,6 +11,7 @@ Public names are re-exported lazily (importing this package does not import ever
 - ``window``: raised_cosine_window
 - ``simulate``: DriftModel, drift_path, Sample, make_sample, scan, SimulatedSequence, simulate_sequence
 - ``io``: Stack, load_stack, read_file
+- ``correct``: correct_stack, shift_frame
 """
 
 from nanoctl._lazy import lazy_exports
@@ -53,6 +54,8 @@ _EXPORTS = {
     "Stack": "nanoctl.drift.io",
     "load_stack": "nanoctl.drift.io",
     "read_file": "nanoctl.drift.io",
+    "correct_stack": "nanoctl.drift.correct",
+    "shift_frame": "nanoctl.drift.correct",
 }
 
 __all__, __getattr__ = lazy_exports(__name__, _EXPORTS)

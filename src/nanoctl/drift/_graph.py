@@ -146,7 +146,8 @@ def solve_graph(K: int, edges: list[tuple[int, int, NDArray[np.float64], float]]
             break
         # of the edges that disagree, the least supported goes first (fewest inliers; then the largest residual):
         # artefacts such as a fixed scan pattern can make several weak measurements agree with each other
-        worst = int(bad[np.lexsort((-r[bad], w[bad]))[0]])
+        # (ties, as in a loop of three equal measurements: the edge to the latest frame)
+        worst = int(bad[np.lexsort((-np.maximum(ii, jj)[bad], -np.round(r[bad], 9), w[bad]))[0]])
         # the worst edge goes; its later frame keeps its number when at least two other measurements still
         # tie it to the rest (a majority against one), else its measurements disagree: it and its edges go
         kept[worst] = False

@@ -612,12 +612,17 @@ class _Linker:
             for n in [n for n in d if n not in keep]:
                 del d[n]
 
-    def result(self) -> SequenceResult:
-        """Solve the graph of measurements for the drift of every frame."""
+    def solve(self):
+        """The trusted edges and the graph solution over them (unconfirmed frames flagged)."""
         K, p = self.K, self.p
         edges, unconfirmed = _drop_unconfirmed(K, self.edges, self._strong() if self.lay else 0, self.attempts)
         sol = solve_graph(K, edges, max_disagreement_px=p.max_disagreement_px)
-        sol = dataclasses.replace(sol, flagged=sol.flagged | unconfirmed)
+        return edges, dataclasses.replace(sol, flagged=sol.flagged | unconfirmed)
+
+    def result(self) -> SequenceResult:
+        """Solve the graph of measurements for the drift of every frame."""
+        K, p = self.K, self.p
+        edges, sol = self.solve()
         steps = np.full((K, 2), np.nan)
         ref = np.array(self.ref, dtype=np.int64)
         n_used = np.zeros(K, dtype=np.int64)
@@ -719,5 +724,5 @@ def track(state: TrackerState, frame: ArrayLike, params: EstimatorParams | None 
     k = lk.add(frame)
     if k == 0:
         return TrackerState(lk.K, lk), np.zeros(2), None  # the provisional origin until a pair says otherwise
-    sol = solve_graph(lk.K, lk.edges, max_disagreement_px=lk.p.max_disagreement_px)
+    _, sol = lk.solve()
     return TrackerState(lk.K, lk), sol.drift[k].copy(), lk.pairs[k]
