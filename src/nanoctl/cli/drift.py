@@ -192,8 +192,10 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     stack, res = _estimate(args)
     k = args.vector_frame
     if k is None:
-        cand = [i for i in range(1, len(res.pairs)) if res.pairs[i] is not None]
+        cand = [i for i in range(1, len(res.pairs)) if res.pairs[i] is not None and res.pairs[i].vectors.size]
         k = max(cand, key=lambda i: (res.pairs[i].n_rejected, -i)) if cand else None
+    elif res.pairs[k] is None or not res.pairs[k].vectors.size:
+        raise InputError(f"--vector-frame {k}: that frame was not measured (no block field to draw).")
     origin = max(res.origin, 0)
     reg = correct_stack(stack.frames, res.drift, reference=origin, pad="nan") if args.registered and res.origin >= 0 \
         else None
