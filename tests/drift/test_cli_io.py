@@ -10,7 +10,8 @@ import pytest
 from nanoctl.cli.main import main
 from nanoctl.drift.simulate import DriftModel, simulate_sequence
 
-COLUMNS = ["frame", "time_s", "dx_px", "dy_px", "dx_nm", "dy_nm", "valid_blocks", "rejected_blocks", "quality"]
+COLUMNS = ["frame", "time_s", "dx_px", "dy_px", "dx_nm", "dy_nm", "valid_blocks", "rejected_blocks", "quality",
+           "residual_px"]
 
 
 def _data_dir() -> Path:
@@ -97,7 +98,7 @@ def _err(capsys):
     (lambda d: np.save(d / "x.npy", np.zeros((1, 64, 64))), "only one frame"),
     (lambda d: np.save(d / "x.npy", np.random.default_rng(0).normal(size=(3, 6, 6))), "too small"),
     (lambda d: (d / "x.npy").write_bytes(b"\x93NUMPY garbage"), "cannot read"),
-    (lambda d: (d / "x.npy").write_text("hello"), "cannot read"),
+    (lambda d: (d / "x.npy").write_text("hello"), "content is not"),
 ], ids=["4d", "nan", "one_frame", "tiny", "truncated", "not_npy"])
 def test_bad_input_exit_2(make, match, tmp_path, capsys):
     make(tmp_path)
@@ -173,7 +174,7 @@ def test_real_asd_blank_frames_reported(tmp_path, capsys):
     p = _real("afmreader-0.0.7/extra_sample.asd")
     assert main(["drift", "estimate", str(p), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "no usable texture" in out
+    assert "no drift value" in out
     rows = _read(tmp_path / "drift.csv")
     assert len(rows) == 64
     # MANIFEST: frames 0-2 blank, 63 blank -> no number

@@ -17,9 +17,11 @@ Pipeline of :func:`estimate_pair` (one previous and one current frame):
 6. a frame with fewer than ``min_valid_blocks`` usable inlier blocks (blank, tip
    lost, scene replaced) gets no number (NaN) and ``valid=False``.
 
-:func:`estimate_sequence` measures each frame against the last valid frame and
-sums the steps into the drift relative to frame 0 (or to the first frame with
-texture when frame 0 is blank). Blank frames are named in one warning.
+:func:`estimate_sequence` measures each frame directly against a keyframe
+(re-anchored when overlap or match quality drops) and against the previous
+frame, then solves all pairwise measurements for globally consistent drifts
+(weighted least squares over their graph, :mod:`nanoctl.drift._graph`); frames
+without a number are named in one warning.
 
 Sign convention: ``(dy, dx)`` [px] is the displacement of the features,
 ``dx > 0`` when they appear at larger column index than in the reference.
@@ -29,14 +31,17 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from nanoctl.drift._graph import solve_graph
 from nanoctl.drift.gradient import GRADIENTS, gradient_image
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
-                                             refine_blocks, refine_subpixel, residual_shift, whole_image_shift)
+                                             refine_blocks, residual_shift, whole_image_shift)
 from nanoctl.drift.rejection import REJECTIONS, reject_robust, reject_threshold
 from nanoctl.errors import InputError
 
@@ -88,6 +93,19 @@ class EstimatorParams:
         Fewer usable inlier blocks than this: the frame has no number.
     min_valid_fraction : float
         ... or fewer than this fraction of all blocks.
+    reanchor_overlap : float
+        A sequence re-anchors its keyframe at a frame overlapping it less than this fraction of the image ...
+    reanchor_fraction : float
+        ... or matching it with fewer than this fraction of the inliers (or of the peak quality) of the
+        keyframe's first match.
+    old_keyframes : int
+        Earlier keyframes a frame is measured against when the current keyframe does not match (well).
+    min_pair_overlap : float
+        A frame is not measured against a keyframe that the provisional drifts say overlaps it less than this
+        fraction of the image.
+    max_disagreement_px : float  [px]
+        A frame whose measurements disagree with the least-squares solution by more than this is flagged
+        and gets no number.
     """
 
     block: tuple[int, int] | None = None
@@ -105,15 +123,17 @@ class EstimatorParams:
     subpixel: bool = True
     upsample: int = 50
     coarse: bool = True
-    refine_pass: bool = False
-    refine_pass_px: float = 2.0
-    refine_beta: float = 0.0
     fine_floor_px: float = 0.2
     refine_iterations: int = 1
     min_peak_ratio: float = 5.0
     retry_smooth_px: float = 2.0
     min_valid_blocks: int = 3
     min_valid_fraction: float = 0.25
+    reanchor_overlap: float = 0.8
+    reanchor_fraction: float = 0.5
+    old_keyframes: int = 2
+    min_pair_overlap: float = 0.3
+    max_disagreement_px: float = 0.5
 
     def __post_init__(self) -> None:
         if self.gradient not in GRADIENTS:
@@ -126,6 +146,10 @@ class EstimatorParams:
             raise InputError("min_overlap must be in (0, 1] and min_valid_fraction in [0, 1].")
         if self.epsilon_px <= 0 or self.mad_k <= 0 or self.mad_floor_px < 0:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
+        if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
+            raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if self.old_keyframes < 0 or not self.max_disagreement_px > 0:
+            raise InputError("old_keyframes must be >= 0 and max_disagreement_px > 0 px.")
         for name in ("block", "search"):
             v = getattr(self, name)
             if v is not None and (len(v) != 2 or min(v) < 4):
@@ -223,23 +247,26 @@ def prepare(shape: tuple[int, int], params: EstimatorParams) -> tuple[BlockLayou
     return lay, dataclasses.replace(params, block=tuple(block), search=tuple(search))
 
 
+def min_inliers(n_blocks: int, params: EstimatorParams) -> int:
+    """Fewest inlier blocks that give a number: ``max(min_valid_blocks, ceil(min_valid_fraction n_blocks))``."""
+    return max(params.min_valid_blocks, int(np.ceil(params.min_valid_fraction * n_blocks)))
+
+
 def _pair_from_gradients(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout,
                          p: EstimatorParams) -> PairResult:
     return _pair_core(ga, gb, lay, p)[0]
 
 
 def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams,
-               prev_spectra: NDArray[np.complex64] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
+               prev_spectra: NDArray[np.complex64] | None = None,
+               cur_spectra: NDArray[np.complex64] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair)."""
     coarse = (0, 0)
     if p.coarse:
         coarse, _, _ = whole_image_shift(ga, gb, min_overlap=0.25)
-    # the raw cross-power of every block is stored only for the non-default options that use it; by default
-    # the sub-pixel step forms it for the kept blocks only (refine_blocks)
-    fused = p.refine_beta == 0.0 and not p.refine_pass
     bf = block_motion(ga, gb, lay, offset=coarse, n_candidates=p.n_candidates, min_overlap=p.min_overlap,
-                      normalised=p.normalised_mse, beta=p.refine_beta, keep_spectra=not fused,
-                      prev_spectra=prev_spectra)
+                      normalised=p.normalised_mse, prev_spectra=prev_spectra,
+                      cur_spectra=cur_spectra)
     usable = np.isfinite(bf.vectors[:, 0]) & (bf.peak_ratio >= p.min_peak_ratio)
     v = np.where(usable[:, None], bf.vectors, np.nan)
     if p.rejection == "threshold":
@@ -249,7 +276,7 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     n_used = int(inl.sum())
     n_blank = int((~usable).sum())
     n_rej = int(usable.sum()) - n_used
-    need = max(p.min_valid_blocks, int(np.ceil(p.min_valid_fraction * lay.n_blocks)))
+    need = min_inliers(lay.n_blocks, p)
     nan2 = np.full(2, np.nan)
     if n_used < need:
         msg = (f"no usable texture: {n_used} of {lay.n_blocks} blocks matched (need {need}); "
@@ -260,35 +287,22 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     quality = float(np.median(bf.peak[inl]))
     if p.subpixel:
         around = tuple(float(x) for x in np.round(np.median(v[inl], axis=0)))
-        bf2 = bf
-        if p.refine_pass and (abs(around[0] - coarse[0]) > p.refine_pass_px or abs(around[1] - coarse[1])
-                              > p.refine_pass_px):
-            # second pass with the previous frame's windows moved by the integer estimate (residual < 1 px, so the
-            # static windows hardly pull the peak) and the plain cross-correlation (beta = 0: frequencies without
-            # signal do not get the weight of those with signal, which whitening gives them)
-            bf2 = block_motion(ga, gb, lay, offset=(int(around[0]), int(around[1])), n_candidates=1,
-                               min_overlap=p.min_overlap, normalised=p.normalised_mse, beta=p.refine_beta,
-                               cur_spectra=bf.cur_spectra)
         # screen the inliers again at sub-pixel level: a block whose content moved a little (a pushed
-        # particle) would pull the cross-correlation
-        f = np.where(inl[:, None] & np.isfinite(bf2.fine), bf2.fine, np.nan)
+        # particle) would pull the cross-correlation; the screen never takes the count below the inlier rule
+        f = np.where(inl[:, None] & np.isfinite(bf.fine), bf.fine, np.nan)
         inl2 = reject_robust(f, k=p.mad_k, floor=p.fine_floor_px)
-        if inl2.sum() >= max(1, need // 2):
+        if inl2.sum() >= need:
             n_rej += n_used - int(inl2.sum())
             inl = inl2
             n_used = int(inl.sum())
-        if bf2.spectra is None:
-            sel = np.nonzero(inl)[0]
-            dy, dx, _ = refine_blocks(bf2.prev_spectra, sel, bf2.cur_spectra, sel, bf2.mag[sel], bf2.offsets[sel],
-                                      around, upsample=p.upsample, shape=lay.search)
-        else:
-            dy, dx, _ = refine_subpixel(bf2.spectra[inl], bf2.offsets[inl], around, upsample=p.upsample,
-                                        shape=lay.search)
+        sel = np.nonzero(inl)[0]
+        dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
+                                  around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
         for _ in range(p.refine_iterations):
             # the windows are static while the content moves, which pulls a windowed correlation peak towards
-            # zero by a few percent of the residual shift; so re-sample the previous frame's blocks at the
-            # estimate and measure what is left, which is then near zero and nearly unbiased
+            # zero by a few percent of the residual shift; so move the previous frame by the estimate (exact
+            # Fourier shift) and measure what is left in the current frame's windows, which is then near zero
             ry, rx = residual_shift(ga, gb, lay, inl, (float(shift[0]), float(shift[1])), upsample=p.upsample,
                                     cur_spectra=bf.cur_spectra)
             shift = shift + np.array([ry, rx])
@@ -325,22 +339,36 @@ class SequenceResult:
     Attributes
     ----------
     drift : ndarray, shape (K, 2)  [px]
-        Cumulative ``(dy, dx)`` of each frame relative to the origin frame (NaN for frames without a number,
-        including the frames before the origin).
+        ``(dy, dx)`` of each frame relative to the origin frame, from the weighted least-squares solve over
+        all pairwise measurements (NaN for frames without a number: not measurable, not linked to the
+        origin, or flagged).
     steps : ndarray, shape (K, 2)  [px]
-        Displacement of each frame relative to its reference frame (NaN for row 0 and invalid frames).
+        Each frame's displacement measured against its ``reference`` frame (NaN where none was valid).
     reference : ndarray of int, shape (K,)
-        The frame each step was measured against (-1 for none).
+        The frame of that measurement: its keyframe, an earlier keyframe, or the previous frame (-1: none).
     valid : ndarray of bool, shape (K,)
+        The frame has a number.
     n_used, n_rejected, n_blank : ndarray of int, shape (K,)
+        Blocks of the ``reference`` measurement (inliers, rejected outliers, without texture).
     quality : ndarray, shape (K,)
+        Median phase-correlation peak of those inlier blocks (1 = perfect translation).
     origin : int
-        The frame whose drift is 0: the first frame that matches one of the next two (frame 0 unless
-        it is blank); -1 when no pair matched.
+        The frame whose drift is 0: the earliest frame of the largest group of linked frames; -1 when no
+        pair matched.
     pairs : list of PairResult or None
-        The pair results (``pairs[k]`` for frame ``k``; None for the origin), for vector-field figures.
+        The ``reference`` measurement of each frame (the failed keyframe measurement for frames without
+        one; None for the first frame), for vector-field figures.
     params : EstimatorParams
         The settings, with block sizes resolved.
+    residual : ndarray, shape (K,)  [px]
+        Weighted RMS disagreement between the frame's measurements and the solved drifts (NaN with only
+        one measurement: nothing to compare).
+    flagged : ndarray of bool, shape (K,)
+        Frames whose measurements disagree by more than ``params.max_disagreement_px`` (no number).
+    keyframes : list of int
+        The keyframes, in the order they were chosen.
+    edges : list of (int, int, ndarray, float)
+        Every valid pairwise measurement ``(i, j, d_j - d_i [px], weight)``.
     """
 
     drift: NDArray[np.float64]
@@ -354,15 +382,278 @@ class SequenceResult:
     origin: int
     pairs: list
     params: EstimatorParams
+    residual: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
+    flagged: NDArray[np.bool_] = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=bool))
+    keyframes: list = dataclasses.field(default_factory=list)
+    edges: list = dataclasses.field(default_factory=list)
 
 
-def estimate_sequence(frames: ArrayLike | list, params: EstimatorParams | None = None, *,
+def _check_frame(f: ArrayLike, k: int, shape: tuple[int, int] | None, where: str) -> NDArray[np.float64]:
+    """One frame of a sequence: 2-D, finite, the shape of the first, at least 8 x 8 px."""
+    a = np.asarray(f, dtype=np.float64)
+    if a.ndim != 2:
+        raise InputError(f"{where}: frame {k} is not 2-D (shape {a.shape}).")
+    if shape is not None and a.shape != shape:
+        raise InputError(f"{where}: frame {k} has shape {a.shape}, frame 0 has {shape}; all frames must match.")
+    if min(a.shape) < 8:
+        raise InputError(f"{where}: frames of {a.shape[0]} x {a.shape[1]} px are too small (need >= 8 px per side).")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{where}: frame {k} contains NaN or inf values.")
+    return a
+
+
+def _drop_unconfirmed(K: int, edges: list, strong: float, tried: list[tuple[int, int]]
+                      ) -> tuple[list, NDArray[np.bool_]]:
+    """Drop the frames whose only valid measurement is weak (fewer than ``strong`` inliers) although they were
+    measured more than once (their other measurements failed and nothing confirms that one), and the weak
+    edges that alone join two groups of frames.
+
+    ``tried`` lists every pair measured (valid or not). Returns the remaining edges and the frames dropped
+    (flagged: no number).
+    """
+    attempts = np.bincount(np.array([f for pr in tried for f in pr], dtype=np.int64), minlength=K)
+    drop = np.zeros(K, dtype=bool)
+    while True:
+        cnt = np.zeros(K, dtype=np.int64)
+        for i, j, _, _ in edges:
+            cnt[i] += 1
+            cnt[j] += 1
+        new = [f for i, j, _, w in edges for f in (i, j)
+               if cnt[f] == 1 and w < strong and attempts[f] >= 2 and not drop[f]]
+        if not new:
+            break
+        drop[new] = True
+        edges = [e for e in edges if not (drop[e[0]] or drop[e[1]])]
+    # weak edges between groups of frames joined by strong edges are trusted only where at least two of them join
+    # the same two groups (then the solve checks them against each other); a lone weak link leaves the groups
+    # apart, and the smaller gets no number (nothing one could check links it to the origin)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    st = [(i, j) for i, j, _, w in edges if w >= strong]
+    ii = np.array([e[0] for e in st], dtype=np.int64)
+    jj = np.array([e[1] for e in st], dtype=np.int64)
+    _, lab = connected_components(coo_matrix((np.ones(ii.size), (ii, jj)), shape=(K, K)), directed=False)
+    pairs: dict[tuple[int, int], int] = {}
+    for i, j, _, w in edges:
+        if w < strong and lab[i] != lab[j]:
+            key = (min(lab[i], lab[j]), max(lab[i], lab[j]))
+            pairs[key] = pairs.get(key, 0) + 1
+    across: dict[tuple[int, int], int] = {}  # pairs measured between two groups, valid or not
+    for i, j in tried:
+        if lab[i] != lab[j]:
+            key = (min(lab[i], lab[j]), max(lab[i], lab[j]))
+            across[key] = across.get(key, 0) + 1
+
+    def trusted(i, j, w):
+        if w >= strong or lab[i] == lab[j]:
+            return True
+        key = (min(lab[i], lab[j]), max(lab[i], lab[j]))
+        return pairs[key] >= 2 or across[key] == 1  # a lone weak link stays when it was the only one tried
+
+    keep = [trusted(i, j, w) for i, j, _, w in edges]
+    return [e for e, u in zip(edges, keep) if u], drop
+
+
+_NOT_MEASURED = PairResult(np.full(2, np.nan), False, 0, 0, 0, 0, 0.0, (0, 0), np.zeros((0, 2)),
+                           np.zeros(0, dtype=bool), np.zeros((0, 2)), "not measured: predicted overlap too small")
+
+
+class _Linker:
+    """Measures each new frame against references and keeps the graph of pairwise measurements (streaming).
+
+    Per frame ``k`` (only the keyframes and the previous frame are kept in memory):
+
+    1. against the current keyframe (direct measurement, no chain of steps);
+    2. against the previous frame (a second, independent link: redundancy for the least-squares solve,
+       and the way through frames that cannot be matched to the keyframe);
+    3. when the keyframe does not match, against up to ``params.old_keyframes`` earlier keyframes.
+
+    The keyframe moves to ``k`` when ``k`` matches it with an overlap below ``params.reanchor_overlap`` or
+    with fewer than ``params.reanchor_fraction`` of the inliers or peak quality of the keyframe's first
+    match or of ``k``'s match with the previous frame (content that changed since the keyframe), or when
+    ``k`` matches only other frames. It stays while frames cannot be measured, so the
+    frames after them are measured directly against it. Large jumps go through the coarse stage of
+    every measurement.
+    """
+
+    def __init__(self, params: EstimatorParams, where: str):
+        self.p0 = params
+        self.p: EstimatorParams | None = None
+        self.lay: BlockLayout | None = None
+        self.where = where
+        self.shape: tuple[int, int] | None = None
+        self.K = 0
+        self.heights: dict[int, NDArray[np.float64]] = {}
+        self.grads: dict[int, NDArray[np.float32]] = {}
+        self.smooth: dict[int, NDArray[np.float32]] = {}
+        self.spectra: dict[int, NDArray[np.complex64]] = {}
+        self.key = -1
+        self.key_ref: tuple[int, float] | None = None  # inliers and quality of the keyframe's first match
+        self.keys: list[int] = []
+        self.linked: set[int] = set()
+        self.edges: list[tuple[int, int, NDArray[np.float64], float]] = []
+        self.attempts: list[tuple[int, int]] = []  # every pair measured, valid or not
+        self.est: dict[int, NDArray[np.float64]] = {}  # provisional (causal) drift of each frame
+        self.ref: list[int] = []
+        self.pairs: list = []
+
+    def _measure(self, i: int, j: int) -> PairResult:
+        p = self.p
+        self.attempts.append((i, j))
+        r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=self.spectra.get(i),
+                           cur_spectra=self.spectra.get(j))
+        self.spectra[j] = cs
+        if not r.valid and p.retry_smooth_px > 0:
+            p2 = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
+            for n in (i, j):
+                if n not in self.smooth:
+                    self.smooth[n] = _grad(self.heights[n], p2)
+            r2 = _pair_from_gradients(self.smooth[i], self.smooth[j], self.lay, p2)
+            if r2.valid:
+                r = dataclasses.replace(r2, message=f"measured after a {p.retry_smooth_px:g} px low-pass")
+        if r.valid:
+            self.edges.append((i, j, np.asarray(r.shift, dtype=np.float64), float(r.n_used)))
+            self.linked.update((i, j))
+        return r
+
+    def add(self, frame: ArrayLike) -> int:
+        """Measure one more frame; returns its index."""
+        k = self.K
+        h = _check_frame(frame, k, self.shape, self.where)
+        if self.p is None:
+            g = _grad(h, self.p0)
+            self.lay, self.p = prepare(g.shape, self.p0)
+            self.shape = h.shape
+        else:
+            g = _grad(h, self.p)
+        self.heights[k], self.grads[k] = h, g
+        self.K += 1
+        p = self.p
+        R, C = self.shape
+        if self.key < 0:
+            self.key = k
+            self.est[k] = np.zeros(2)
+            self.keys.append(k)
+            self.ref.append(-1)
+            self.pairs.append(None)
+            return k
+        strong = self._strong()
+        # frames predicted (from the previous frame's provisional drift) to overlap k too little are not measured
+        # against it: a match there could only be an artefact (fixed scan pattern, a lattice alias)
+        rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
+        found = [(self.key, rk)] if rk.valid else []
+        rp = None
+        if k - 1 != self.key:
+            rp = self._measure(k - 1, k)
+            if rp.valid:
+                found.append((k - 1, rp))
+        if not rk.valid or rk.n_used < strong:
+            # the keyframe does not match (well): measure directly against the keyframes before it
+            for o in [x for x in reversed(self.keys) if x not in (self.key, k - 1) and x in self.grads
+                      and self._may_overlap(x, k)][:p.old_keyframes]:
+                ro = self._measure(o, k)
+                if ro.valid:
+                    found.append((o, ro))
+                    if ro.n_used >= strong:
+                        break
+        best_ref, best = (-1, None)
+        if found:
+            best_ref, best = (self.key, rk) if rk.valid and rk.n_used >= strong else max(
+                found, key=lambda x: x[1].n_used)
+        if rk.valid and rk.n_used >= strong:
+            if self.key_ref is None:
+                self.key_ref = (rk.n_used, rk.quality)
+            dy, dx = rk.shift
+            overlap = max(0.0, 1 - abs(dy) / R) * max(0.0, 1 - abs(dx) / C)
+            # what the keyframe match should give: its first match, or the previous frame's match when better
+            ref_n, ref_q = self.key_ref
+            if rp is not None and rp.valid:
+                ref_n, ref_q = max(ref_n, rp.n_used), max(ref_q, rp.quality)
+            if (overlap < p.reanchor_overlap or rk.n_used < p.reanchor_fraction * ref_n
+                    or rk.quality < p.reanchor_fraction * ref_q):
+                self._new_key(k)
+        elif best is not None and best.n_used >= strong:
+            self._new_key(k)  # k matches other frames well but not the keyframe: it anchors what follows
+        elif not found and self.key not in self.linked:
+            # the keyframe never matched anything (a blank first frame): it is replaced, not kept
+            self.keys.remove(self.key)
+            self._new_key(k)
+            self.est[k] = np.zeros(2)  # a provisional origin
+        # otherwise (only weak matches, or none) the keyframe stays: the next frames are measured against it
+        self.ref.append(best_ref)
+        self.pairs.append(best if best is not None else (rk if rk is not _NOT_MEASURED else rp))
+        self.est[k] = self.est[best_ref] + best.shift if best is not None and best_ref in self.est else np.nan
+        self._forget(k)
+        return k
+
+    def _strong(self) -> int:
+        """Inliers of a strong match: twice the inlier rule (at most all blocks)."""
+        return min(2 * min_inliers(self.lay.n_blocks, self.p), self.lay.n_blocks)
+
+    def _may_overlap(self, i: int, k: int) -> bool:
+        """False when the provisional drifts put frame ``i`` and the previous frame ``k - 1`` less than
+        ``params.min_pair_overlap`` of the image apart (unknown drifts: True)."""
+        d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
+        if not np.all(np.isfinite(d)):
+            return True
+        R, C = self.shape
+        return max(0.0, 1 - abs(d[0]) / R) * max(0.0, 1 - abs(d[1]) / C) >= self.p.min_pair_overlap
+
+    def _new_key(self, k: int) -> None:
+        self.key = k
+        self.key_ref = None
+        self.keys.append(k)
+
+    def _forget(self, k: int) -> None:
+        """Keep only what the next frames can be measured against: the keyframes in use and frame ``k``."""
+        keep = {k, self.key, *[x for x in reversed(self.keys) if x != self.key][:self.p.old_keyframes]}
+        for d in (self.heights, self.grads, self.smooth, self.spectra):
+            for n in [n for n in d if n not in keep]:
+                del d[n]
+
+    def solve(self):
+        """The trusted edges and the graph solution over them (unconfirmed frames flagged)."""
+        K, p = self.K, self.p
+        edges, unconfirmed = _drop_unconfirmed(K, self.edges, self._strong() if self.lay else 0, self.attempts)
+        sol = solve_graph(K, edges, max_disagreement_px=p.max_disagreement_px)
+        return edges, dataclasses.replace(sol, flagged=sol.flagged | unconfirmed)
+
+    def result(self) -> SequenceResult:
+        """Solve the graph of measurements for the drift of every frame."""
+        K, p = self.K, self.p
+        edges, sol = self.solve()
+        steps = np.full((K, 2), np.nan)
+        ref = np.array(self.ref, dtype=np.int64)
+        n_used = np.zeros(K, dtype=np.int64)
+        n_rej = np.zeros(K, dtype=np.int64)
+        n_blank = np.zeros(K, dtype=np.int64)
+        quality = np.zeros(K)
+        for k, r in enumerate(self.pairs):
+            if r is not None:
+                n_used[k], n_rej[k], n_blank[k], quality[k] = r.n_used, r.n_rejected, r.n_blank, r.quality
+                if r.valid:
+                    steps[k] = r.shift
+        valid = np.all(np.isfinite(sol.drift), axis=1)
+        kept = [e for e, u in zip(edges, sol.kept) if u]
+        return SequenceResult(sol.drift, steps, ref, valid, n_used, n_rej, n_blank, quality, sol.origin,
+                              list(self.pairs), p, sol.residual, sol.flagged, list(self.keys), kept)
+
+
+def estimate_sequence(frames: ArrayLike | list | Iterable, params: EstimatorParams | None = None, *,
                       progress=None) -> SequenceResult:
-    """Drift of every frame relative to frame 0 (consecutive steps against the last valid frame, summed).
+    """Drift of every frame relative to the origin frame, from keyframe and neighbour measurements solved globally.
+
+    Each frame is measured directly against a keyframe (and against the previous frame); the keyframe is
+    re-anchored when overlap or match quality drops; frames after unmeasurable ones are measured directly
+    against the keyframes before them. All valid pairwise measurements are then made consistent by a
+    weighted least-squares solve over their graph (:func:`~nanoctl.drift._graph.solve_graph`); a frame
+    whose measurements disagree is flagged and gets no number. Frames are read one at a time, so an
+    iterator of frames is processed with flat memory.
 
     Parameters
     ----------
-    frames : array_like, shape (K, rows, cols), or a list of 2-D arrays
+    frames : array_like, shape (K, rows, cols), or an iterable of 2-D arrays
         Height images in acquisition order.
     params : EstimatorParams, optional
     progress : callable, optional
@@ -375,132 +666,63 @@ def estimate_sequence(frames: ArrayLike | list, params: EstimatorParams | None =
     Warns
     -----
     UserWarning
-        Naming the frames that got no number (no usable texture).
+        Naming the frames that got no number.
     """
     p = params or EstimatorParams()
-    fr = check_frames(frames, where="estimate_sequence")
-    K = len(fr)
-    g = [_grad(f, p) for f in fr]
-    lay, p = prepare(g[0].shape, p)
-    drift = np.full((K, 2), np.nan)
-    steps = np.full((K, 2), np.nan)
-    ref = np.full(K, -1, dtype=np.int64)
-    valid = np.zeros(K, dtype=bool)
-    n_used = np.zeros(K, dtype=np.int64)
-    n_rej = np.zeros(K, dtype=np.int64)
-    n_blank = np.zeros(K, dtype=np.int64)
-    quality = np.zeros(K)
-    pairs: list = [None] * K
-    smooth: dict[int, NDArray[np.float32]] = {}
-    p_retry = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
-
-    # block spectra of the frames that can still be a reference (the current frame's spectra of a pair are the
-    # previous frame's of the next pair when its windows do not move, i.e. a zero coarse offset: one batched
-    # FFT of the blocks fewer)
-    spectra: dict[int, NDArray] = {}
-
-    def pair(i: int, j: int) -> PairResult:
-        r, cs = _pair_core(g[i], g[j], lay, p, prev_spectra=spectra.get(i))
-        spectra[j] = cs
-        for n in [n for n in spectra if n not in (i, j)]:
-            del spectra[n]  # the next reference is i or j
-        if not r.valid and p.retry_smooth_px > 0:
-            for n in (i, j):
-                if n not in smooth:
-                    smooth[n] = _grad(fr[n], p_retry)
-            r2 = _pair_from_gradients(smooth[i], smooth[j], lay, p_retry)
-            if r2.valid:
-                return dataclasses.replace(r2, message=f"measured after a {p.retry_smooth_px:g} px low-pass")
-        return r
-
-    # origin: the first frame that matches one of the next two (frame 0 unless it is blank)
-    origin = -1
-    cache: dict[tuple[int, int], PairResult] = {}
-    for f in range(K - 1):
-        for j in (f + 1, f + 2):
-            if j < K:
-                cache[(f, j)] = pair(f, j)
-                if cache[(f, j)].valid:
-                    origin = f
-                    break
-        if origin >= 0:
-            break
-    if origin >= 0:
-        drift[origin] = 0.0
-        valid[origin] = True
-        last = origin
-        for k in range(origin + 1, K):
-            r = cache.pop((last, k), None) or pair(last, k)
-            pairs[k] = r
-            n_used[k], n_rej[k], n_blank[k], quality[k] = r.n_used, r.n_rejected, r.n_blank, r.quality
-            if r.valid:
-                steps[k] = r.shift
-                ref[k] = last
-                drift[k] = drift[last] + r.shift
-                valid[k] = True
-                last = k
-            if progress is not None:
-                progress()
-    bad = [k for k in range(K) if not valid[k]]
+    if isinstance(frames, np.ndarray) and frames.ndim != 3:
+        raise InputError(f"estimate_sequence: expected a stack (frames, rows, columns), got shape {frames.shape}.")
+    lk = _Linker(p, "estimate_sequence")
+    for f in frames:
+        lk.add(f)
+        if progress is not None:
+            progress()
+    if lk.K == 0:
+        raise InputError("estimate_sequence: no frames.")
+    res = lk.result()
+    bad = [k for k in range(res.drift.shape[0]) if not res.valid[k]]
     if bad:
         shown = ", ".join(str(k) for k in bad[:20]) + (" ..." if len(bad) > 20 else "")
-        warnings.warn(f"{len(bad)} of {K} frames have no usable texture (blank, tip lost or scene changed) "
-                      f"and get no drift value: frames {shown}.", stacklevel=2)
-    return SequenceResult(drift, steps, ref, valid, n_used, n_rej, n_blank, quality, origin, pairs, p)
+        nf = int(res.flagged.sum())
+        why = f"; {nf} of them flagged: their measurements disagree" if nf else ""
+        warnings.warn(f"{len(bad)} of {lk.K} frames get no drift value (blank, tip lost, scene changed or not "
+                      f"linked to the origin{why}): frames {shown}.", stacklevel=2)
+    return res
 
 
 @dataclass(frozen=True, slots=True)
 class TrackerState:
-    """State of the live measurement loop (Fig. 3, paper 2): the last frame with a number and its drift.
+    """State of the live measurement loop (Fig. 3, paper 2).
 
     Attributes
     ----------
     n_frames : int
         Frames seen so far.
-    ref_gradient : ndarray or None
-        Gradient image of the last frame with a number.
-    ref_index : int
-        Its index (-1 before the first frame).
-    ref_drift : ndarray, shape (2,)  [px]
-        Its drift relative to the origin (frame 0).
-    layout, params
-        Block layout and resolved settings (set by the first frame).
+    linker : object or None
+        The keyframes, the previous frame and the graph of measurements so far (updated in place by
+        :func:`track`; a state is therefore not reusable after the next call).
     """
 
     n_frames: int = 0
-    ref_gradient: NDArray[np.float32] | None = None
-    ref_index: int = -1
-    ref_drift: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(2))
-    layout: BlockLayout | None = None
-    params: EstimatorParams | None = None
+    linker: Any = None
 
 
 def track(state: TrackerState, frame: ArrayLike, params: EstimatorParams | None = None
           ) -> tuple[TrackerState, NDArray[np.float64], PairResult | None]:
-    """Measure one new frame against the last frame with a number.
+    """Measure one new frame (against the keyframe and the previous frame) and solve for its drift.
 
     Returns
     -------
     state : TrackerState
         The new state.
     drift : ndarray, shape (2,)  [px]
-        Drift of the new frame relative to frame 0 (NaN when it has no number; 0 for frame 0).
+        Drift of the new frame relative to the origin, from the measurements so far (NaN when it has no
+        number; 0 for the origin).
     pair : PairResult or None
-        The pair result (None for the first frame).
+        The frame's reference measurement (None for the first frame).
     """
-    (f,) = check_frames([frame], where="track")
-    if state.params is None:
-        p = params or EstimatorParams()
-        g = _grad(f, p)
-        lay, p = prepare(g.shape, p)
-        return TrackerState(1, g, 0, np.zeros(2), lay, p), np.zeros(2), None
-    p, lay = state.params, state.layout
-    g = _grad(f, p)
-    if g.shape != state.ref_gradient.shape:
-        raise InputError(f"track: frame {state.n_frames} has shape {f.shape}, earlier frames differ.")
-    r = _pair_from_gradients(state.ref_gradient, g, lay, p)
-    k = state.n_frames
-    if r.valid:
-        d = state.ref_drift + r.shift
-        return TrackerState(k + 1, g, k, d, lay, p), d, r
-    return dataclasses.replace(state, n_frames=k + 1), np.full(2, np.nan), r
+    lk = state.linker if state.linker is not None else _Linker(params or EstimatorParams(), "track")
+    k = lk.add(frame)
+    if k == 0:
+        return TrackerState(lk.K, lk), np.zeros(2), None  # the provisional origin until a pair says otherwise
+    _, sol = lk.solve()
+    return TrackerState(lk.K, lk), sol.drift[k].copy(), lk.pairs[k]
