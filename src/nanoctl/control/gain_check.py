@@ -80,7 +80,7 @@ def input_gain_range(dyn, p, X, *, dt: float, substeps: int, mapping: str, lam: 
     """
     import numpy as np
 
-    from nanoctl.sim.integrators import rk4_zoh
+    from nanoctl.numerics.integrators import rk4_zoh
 
     X = np.asarray(X, float)
     m = X.shape[1] // 2

@@ -20,16 +20,17 @@ from typing import Any, Callable, Literal
 import numpy as np
 from pydantic import Field
 
-from nanoctl._jit import kernel, pure
+from nanoctl._jit import pure
 from nanoctl.config import StrictModel
 from nanoctl.control import adaptive_critic as ac
+from nanoctl.control.linear import LinearFeedbackParams, linear_feedback_step
 from nanoctl.control.optimum import zero_reference
 from nanoctl.observers import nn_observer as nob
+from nanoctl.plants.base import in_place_form
 from nanoctl.sim.affine_loop import run_arrays
-from nanoctl.sim.integrators import rk4_zoh
-from nanoctl.sim.saturation import saturate
+from nanoctl.sim.closed_loop import run_closed_loop
 
-__all__ = ["CriticSettings", "ObserverSettings", "trial_streams", "run_critic_trial", "run_linear_trial", "linear_loop",
+__all__ = ["CriticSettings", "ObserverSettings", "trial_streams", "run_critic_trial", "run_linear_trial",
            "settle_index", "TrialResult", "map_trials"]
 
 
@@ -128,57 +129,31 @@ def run_critic_trial(*, dyn, p, x0: np.ndarray, dt: float, substeps: int, n_step
     return TrialResult(**a)
 
 
-@kernel
-def linear_loop(dyn, p, x0, dt, substeps, dist, dist_mode, u_max, K, wrap, uref_fn, x_bound, X, U):
-    """Closed loop ``u = sat(u_ref(x) - K [e; x'])`` into ``X`` (n+1, 2m) and ``U`` (n, m); returns the steps done.
-
-    ``e`` is the position error to zero (wrapped to (-pi, pi] when ``wrap``); ``u_ref`` a kernel
-    ``(x, p) -> u`` (zero, or the gravity torque of the arm); the disturbance enters the input
-    (``dist_mode`` 1) or the velocities after each sample (0), as in the learning controllers' loop.
-    """
-    n_steps, m = U.shape
-    x = x0.copy()
-    X[0] = x
-    e = np.empty(2 * m)
-    for k in range(n_steps):
-        for i in range(2 * m):
-            e[i] = x[i]
-        if wrap:
-            for i in range(m):
-                e[i] = (e[i] + np.pi) % (2 * np.pi) - np.pi
-        u = uref_fn(x, p) - K @ e
-        u = saturate(u, u_max)
-        ua = u + dist[k] if dist_mode == 1 else u
-        x = rk4_zoh(dyn, k * dt, x, ua, p, dt, substeps)
-        if dist_mode == 0:
-            for i in range(m):
-                x[m + i] += dist[k, i]
-        U[k] = u
-        X[k + 1] = x
-        big = False
-        for i in range(2 * m):
-            if not np.isfinite(x[i]) or abs(x[i]) > x_bound:
-                big = True
-        if big:
-            return k + 1
-    return n_steps
-
-
 def run_linear_trial(*, dyn, p, x0: np.ndarray, dt: float, substeps: int, n_steps: int, dist: np.ndarray,
                      dist_mode: int, u_max: np.ndarray, K: np.ndarray, wrap: bool,
                      uref_fn=zero_reference, x_bound: float = 1e6, compiled: bool = True) -> TrialResult:
     """``u = sat(u_ref(x) - K [e; x'])`` with e the (wrapped) position error; same plant and noise.
 
-    ``uref_fn`` is a kernel ``(x, p) -> u`` (default zero; the arm's gravity feed-forward is
-    ``nanoctl.plants.two_link.two_link_gravity_of_state``). ``compiled=False`` runs the same source uncompiled.
+    Runs the generic loop :func:`nanoctl.sim.closed_loop.run_closed_loop` with the controller step
+    :func:`nanoctl.control.linear.linear_feedback_step`. ``uref_fn`` is a kernel ``(x, p) -> u`` (default
+    zero; the arm's gravity feed-forward is ``nanoctl.plants.two_link.two_link_gravity_of_state``).
+    ``compiled=False`` runs the same source uncompiled.
     """
     m = u_max.shape[0]
-    X = np.zeros((n_steps + 1, 2 * m))
+    x0 = np.asarray(x0, float)
+    X = np.zeros((n_steps + 1, x0.shape[0]))
     U = np.zeros((n_steps, m))
-    loop = linear_loop if compiled else pure(linear_loop)
+    loop = run_closed_loop if compiled else pure(run_closed_loop)
     dist2 = np.ascontiguousarray(np.asarray(dist, float).reshape(n_steps, -1))
-    n = int(loop(dyn, p, np.asarray(x0, float), float(dt), int(substeps), dist2, int(dist_mode), np.asarray(u_max, float),
-                 np.ascontiguousarray(K, dtype=float), bool(wrap), uref_fn, float(x_bound), X, U))
+    c = LinearFeedbackParams(K=np.ascontiguousarray(K, dtype=float), wrap=bool(wrap))
+    dyn_into = in_place_form(dyn)
+    step = linear_feedback_step
+    if not compiled:
+        dyn, step, uref_fn = pure(dyn), pure(step), pure(uref_fn)
+        dyn_into = None if dyn_into is None else pure(dyn_into)
+    n = int(loop(dyn, dyn_into, p, step, c, np.zeros(0), uref_fn, x0, float(dt), int(substeps),
+                 np.zeros((n_steps, x0.shape[0])), dist2, int(dist_mode), np.asarray(u_max, float), float(x_bound),
+                 X, U, np.zeros((n_steps, 0))))
     return TrialResult(t=np.arange(n + 1) * dt, X=X[:n + 1], U=U[:n], n_done=n, diverged=n < n_steps)
 
 

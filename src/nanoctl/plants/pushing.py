@@ -227,7 +227,7 @@ def pushing_dynamics(t, x, u, p):
 def _rk4_pushing(x, u, p, dt, substeps):
     """RK4 (Butcher 2008, Sec. 32) of :func:`pushing_dynamics` over ``dt`` with ``u`` held (zero-order hold).
 
-    Written out rather than calling :func:`nanoctl.sim.integrators.rk4_zoh` with the dynamics as a
+    Written out rather than calling :func:`nanoctl.numerics.integrators.rk4_zoh` with the dynamics as a
     first-class function, which numba cannot cache.
     """
     h = dt / substeps

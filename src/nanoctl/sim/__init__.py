@@ -1,8 +1,8 @@
 """Closed-loop simulation: integrators, ZOH discretisation, noise, saturation, costs, trajectories."""
 
 from nanoctl.sim.cost import discounted_cost, immediate_cost, integral_quadratic_cost
-from nanoctl.sim.discretize import zoh
-from nanoctl.sim.integrators import rk4_step, rk4_zoh
+from nanoctl.numerics.discretize import zoh
+from nanoctl.numerics.integrators import rk4_step, rk4_zoh
 from nanoctl.sim.noise import DualToneNoise, GaussianNoise, NoNoise, UniformNoise, make_noise
 from nanoctl.sim.saturation import Saturation, saturate
 from nanoctl.sim.trajectory import Trajectory, first_nonfinite, truncate_at_divergence

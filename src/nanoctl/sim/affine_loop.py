@@ -21,7 +21,7 @@ import numpy as np
 from nanoctl._jit import kernel
 from nanoctl.control.adaptive_critic import ac_act_and_learn, ac_features_into
 from nanoctl.observers.nn_observer import obs_learn, obs_outputs, obs_predict_correct
-from nanoctl.sim.integrators import rk4_step_into
+from nanoctl.numerics.integrators import rk4_step_into
 
 __all__ = ["run_affine_loop", "simulate", "run_arrays"]
 

@@ -5,8 +5,8 @@ import pytest
 from scipy.signal import cont2discrete
 
 from nanoctl._jit import kernel, pure
-from nanoctl.sim.discretize import zoh
-from nanoctl.sim.integrators import rk4_step, rk4_zoh
+from nanoctl.numerics.discretize import zoh
+from nanoctl.numerics.integrators import rk4_step, rk4_zoh
 
 
 @kernel
