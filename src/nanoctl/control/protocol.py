@@ -98,7 +98,10 @@ class StateSpaceController:
         import control
 
         try:
-            sys = control.ss(self.sys)
+            if isinstance(self.sys, np.ndarray):
+                sys = control.ss([], [], [], np.atleast_2d(np.asarray(self.sys, dtype=float)))  # a static gain
+            else:
+                sys = control.ss(self.sys)
         except Exception as exc:  # python-control raises several types for unconvertible input
             raise ConfigError(f"StateSpaceController: cannot convert {type(self.sys).__name__} to a StateSpace "
                               f"({exc}).") from exc

@@ -31,7 +31,7 @@ from nanoctl.sim.affine_loop import run_arrays
 from nanoctl.sim.closed_loop import run_closed_loop
 
 __all__ = ["CriticSettings", "ObserverSettings", "trial_streams", "run_critic_trial", "run_linear_trial",
-           "settle_index", "TrialResult", "map_trials"]
+           "critic_config", "observer_config", "settle_index", "TrialResult", "map_trials"]
 
 
 class CriticSettings(StrictModel):
@@ -104,6 +104,17 @@ class TrialResult(dict):
     """Arrays of one trial: t, X, U, J, r, ec, En, Xhat, norms, n_done, diverged."""
 
 
+def observer_config(o: ObserverSettings, *, m: int, dt: float, wrap: bool) -> nob.NNObserverConfig:
+    """The NN observer configuration of the settings ``o``."""
+    return nob.NNObserverConfig(m=m, dt=dt, kind=o.kind, n_o=o.n_o, alpha_o=o.alpha_o, l2=o.l2, L1=o.L1, L2=o.L2,
+                                b0=o.b0, wrap_angle=wrap, v_scale=o.v_scale)
+
+
+def critic_config(s: CriticSettings, *, m: int, dt: float, u_max: np.ndarray, wrap: bool) -> ac.AdaptiveCriticConfig:
+    """The adaptive-critic configuration of the settings ``s`` (``u_max`` unless ``s.bounded`` is False)."""
+    return _ac_config(s, m=m, dt=dt, u_max=u_max, wrap=wrap)
+
+
 def _ac_config(s: CriticSettings, *, m: int, dt: float, u_max: np.ndarray, wrap: bool) -> ac.AdaptiveCriticConfig:
     return ac.AdaptiveCriticConfig(m=m, dt=dt, n_a=s.n_a, n_c=s.n_c, alpha_a=s.alpha_a, alpha_c=s.alpha_c,
                                    gamma=s.gamma, l1=s.l1, Q=s.Q, R=s.R, mapping=s.mapping, lam=s.lam,
@@ -119,11 +130,7 @@ def run_critic_trial(*, dyn, p, x0: np.ndarray, dt: float, substeps: int, n_step
     """One closed loop of the adaptive critic (with the NN observer when ``observer`` is given)."""
     m = u_max.shape[0]
     cfg = _ac_config(critic, m=m, dt=dt, u_max=u_max, wrap=wrap)
-    ocfg = None
-    if observer is not None:
-        ocfg = nob.NNObserverConfig(m=m, dt=dt, kind=observer.kind, n_o=observer.n_o, alpha_o=observer.alpha_o,
-                                    l2=observer.l2, L1=observer.L1, L2=observer.L2, b0=observer.b0, wrap_angle=wrap,
-                                    v_scale=observer.v_scale)
+    ocfg = None if observer is None else observer_config(observer, m=m, dt=dt, wrap=wrap)
     a = run_arrays(dyn, p, cfg, ocfg, x0=x0, n_steps=n_steps, rng=weight_rng, dist=dist, dist_mode=dist_mode,
                    substeps=substeps, x_bound=x_bound, compiled=compiled)
     return TrialResult(**a)

@@ -121,6 +121,15 @@ def _metrics(res: dict, cfg: Config, n_steps: int, Q: float, R: float, gamma: fl
             "cost_total": float(np.sum(r) + Q * th[-1] ** 2), "diverged": False}
 
 
+def lqr_gain_of(cfg: Config) -> np.ndarray:
+    """The LQR gain of the ``lqr`` baseline: ``control.dlqr`` on the ZOH linearisation at upright."""
+    p = PendulumParams(m=cfg.m, l=cfg.l)
+    Q, R = cfg.state_feedback.Q, cfg.state_feedback.R
+    A = np.array([[0.0, 1.0], [p.input_gain * p.m * p.g * p.l, 0.0]])  # Eq. (55) linearised at theta = 0
+    B = np.array([[0.0], [p.input_gain]])
+    return lqr_gain(A, B, cfg.dt, np.diag([Q, 0.0]), np.array([[R]]))
+
+
 def _run_controller(name: str, cfg: Config, *, trials: int, seed: int, torque_bound: float, keep: int = 1,
                     progress=None) -> tuple[list[dict], list[dict]]:
     p = PendulumParams(m=cfg.m, l=cfg.l)
@@ -130,9 +139,7 @@ def _run_controller(name: str, cfg: Config, *, trials: int, seed: int, torque_bo
     u_max = _bound(torque_bound)
     Q, R, gamma = cfg.state_feedback.Q, cfg.state_feedback.R, cfg.state_feedback.gamma
     if name == "lqr":
-        A = np.array([[0.0, 1.0], [p.input_gain * p.m * p.g * p.l, 0.0]])  # Eq. (55) linearised at theta = 0
-        B = np.array([[0.0], [p.input_gain]])
-        K = lqr_gain(A, B, cfg.dt, np.diag([Q, 0.0]), np.array([[R]]))
+        K = lqr_gain_of(cfg)
     bar = progress.bar(trials, f"{NAME}:{name}") if progress else None
 
     def one(i, drng, wrng):

@@ -100,6 +100,22 @@ def _metrics(res: dict, cfg: Config, p: np.ndarray, gamma: float, Q: float, R: f
             "cost": discounted_cost(r, gamma), "cost_beyond_gravity": float(np.sum(rb) + Q * np.sum(q[-1] ** 2))}
 
 
+def lqr_gain_of(cfg: Config) -> np.ndarray:
+    """The LQR gain of the ``lqr`` baseline (used with the gravity feed-forward G(q))."""
+    p = TwoLinkParams().as_array()
+    s = cfg.state_feedback
+    M0 = two_link_mass(np.zeros(2), p)
+    h = 1e-6
+    dG = np.column_stack([(two_link_gravity(np.eye(2)[i] * h, p) - two_link_gravity(-np.eye(2)[i] * h, p)) / (2 * h)
+                          for i in range(2)])
+    Minv = np.linalg.inv(M0)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ dG, np.zeros((2, 2))]])
+    B = np.vstack([np.zeros((2, 2)), Minv])
+    # The gravity feed-forward G(q) removes the dG term; LQR on the remaining double integrator.
+    A[2:, :2] = 0.0
+    return lqr_gain(A, B, cfg.dt, np.diag([s.Q, s.Q, 0.0, 0.0]), s.R * np.eye(2))
+
+
 def _run(name: str, cfg: Config, *, seed: int, progress=None) -> tuple[list[dict], dict]:
     par = TwoLinkParams()
     p = par.as_array()
@@ -108,16 +124,7 @@ def _run(name: str, cfg: Config, *, seed: int, progress=None) -> tuple[list[dict
     u_max = np.full(2, cfg.torque_bound)
     s = cfg.state_feedback
     if name == "lqr":
-        M0 = two_link_mass(np.zeros(2), p)
-        h = 1e-6
-        dG = np.column_stack([(two_link_gravity(np.eye(2)[i] * h, p) - two_link_gravity(-np.eye(2)[i] * h, p)) / (2 * h)
-                              for i in range(2)])
-        Minv = np.linalg.inv(M0)
-        A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ dG, np.zeros((2, 2))]])
-        B = np.vstack([np.zeros((2, 2)), Minv])
-        # The gravity feed-forward G(q) removes the dG term; LQR on the remaining double integrator.
-        A[2:, :2] = 0.0
-        K = lqr_gain(A, B, cfg.dt, np.diag([s.Q, s.Q, 0.0, 0.0]), s.R * np.eye(2))
+        K = lqr_gain_of(cfg)
     bar = progress.bar(cfg.trials, f"{NAME}:{name}") if progress else None
 
     def one(i, drng, wrng):

@@ -4,10 +4,10 @@ Public names are re-exported lazily (importing this package does not import ever
 - ``base``: Plant
 - ``pendulum``: PendulumParams, pendulum_dynamics, make_pendulum
 - ``two_link``: TwoLinkParams, two_link_dynamics, make_two_link
-- ``pickup``: PickupParams, PickupPlant
+- ``pickup``: PickupParams, PickupPlant, make_pickup
 - ``piezo_stage``: PiezoStageParams, stage_dynamics
 - ``substrate``: Substrate
-- ``pushing``: PushingParams, make_pushing_params
+- ``pushing``: PushingParams, make_pushing_params, make_pushing
 """
 
 from nanoctl._lazy import lazy_exports
@@ -25,6 +25,8 @@ _EXPORTS = {
     "PiezoStageParams": "nanoctl.plants.piezo_stage",
     "stage_dynamics": "nanoctl.plants.piezo_stage",
     "Substrate": "nanoctl.plants.substrate",
+    "make_pickup": "nanoctl.plants.pickup",
+    "make_pushing": "nanoctl.plants.pushing",
     "PushingParams": "nanoctl.plants.pushing",
     "make_pushing_params": "nanoctl.plants.pushing",
 }

@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.plants.base import Plant
 from nanoctl.physics.adhesion import (
     AdhesionEnvironment, capillary_sphere_plane_k, electrostatic_sphere_k, roughness_factor_k,
     van_der_waals_sphere_plane_k,
@@ -59,7 +60,7 @@ from nanoctl.physics.adhesion import (
 __all__ = [
     "PickupParams", "PickupPlant", "dynamics", "forces", "gap", "gap_rate", "step_plant", "integrate",
     "unknown_function", "detachment_force", "detect_events", "Events", "STATE_NAMES", "STATE_UNITS",
-    "P_INDEX",
+    "P_INDEX", "make_pickup",
 ]
 
 STATE_NAMES = ("Y_p", "Y_p_dot", "D_1", "D_1_dot")
@@ -371,3 +372,14 @@ class PickupPlant:
     def dynamics(self):
         """The kernel ``dynamics(t, x, u, p)``."""
         return dynamics
+
+
+def make_pickup(params: PickupParams | None = None) -> Plant:
+    """The pick-up plant as a :class:`~nanoctl.plants.base.Plant` (dynamics (4.1)-(4.3), paper 1).
+
+    Inputs ``[F_ext, w_p, w_b]`` [N]; penalty contact is part of :func:`dynamics`, the hard contact
+    projection and the event detection are in :func:`step_plant` and :func:`detect_events`.
+    """
+    return Plant(name="pickup", params=params or PickupParams(), dynamics=dynamics, state_names=STATE_NAMES,
+                 state_units=STATE_UNITS, input_names=("F_ext", "w_p", "w_b"), input_units=("N", "N", "N"),
+                 state_scale=(1e-6, 1e-6, 1e-9, 1e-6), input_scale=(1e-6, 1e-6, 1e-6))

@@ -55,12 +55,13 @@ from numpy.typing import NDArray
 from nanoctl._jit import kernel
 from nanoctl.physics.contact import ContactParams, contact_forces_k, jamming_angle, jkr_contact_k, \
     particle_substrate_adhesion
+from nanoctl.plants.base import Plant
 from nanoctl.plants.piezo_stage import PiezoStageParams
 from nanoctl.plants.substrate import surface_height_k
 
 __all__ = [
     "PushingParams", "make_pushing_params", "pushing_dynamics", "pushing_step_k", "push_particle_k",
-    "detect_events", "OUT_NAMES", "STATE_NAMES", "STATE_UNITS",
+    "detect_events", "OUT_NAMES", "STATE_NAMES", "STATE_UNITS", "make_pushing",
 ]
 
 # parameter vector layout (static part, then the per-sample slots)
@@ -389,3 +390,16 @@ def detect_events(t: NDArray[np.float64], gap: NDArray[np.float64], F_tp: NDArra
         "damage_time_s": float(t[dmg[0]]) if dmg.size else None,
         "max_tip_force_N": float(np.max(F_tp)) if F_tp.size else 0.0,
     }
+
+
+def make_pushing(params: PushingParams | None = None) -> Plant:
+    """The loaded piezo stage of the pushing plant as a :class:`~nanoctl.plants.base.Plant`, Eq. (4.9), paper 3.
+
+    ``dynamics`` is :func:`pushing_dynamics` with the contact flag, surface height and indentation of the
+    parameter vector as given (contact on at the nominal set-up); the particle, the substrate and the drift
+    are advanced by :func:`pushing_step_k`.
+    """
+    return Plant(name="afm_pushing", params=params or make_pushing_params(), dynamics=pushing_dynamics,
+                 state_names=STATE_NAMES, state_units=STATE_UNITS, input_names=("tau_x", "tau_y", "tau_z"),
+                 input_units=("m", "m", "m"), state_scale=(1e-9, 1e-9, 1e-9, 1e-6, 1e-6, 1e-6),
+                 input_scale=(1e-9, 1e-9, 1e-9))

@@ -102,6 +102,10 @@ def simulate(plant, controller, *, x0, n_steps: int, dt: float, rng: np.random.G
     if x0.shape != (nx,):
         raise ConfigError(f"simulate: `x0` must have shape ({nx},) for plant '{plant.name}', got {x0.shape}.")
 
+    if type(controller).__name__ == "OutputFeedback" and hasattr(controller, "observer"):
+        if observer is not None:
+            raise ConfigError("simulate: the controller brings its own observer; do not pass `observer` too.")
+        controller, observer = controller.controller, controller.observer  # nanoctl.make_controller's bundle
     if isinstance(controller, AdaptiveCriticConfig):
         from nanoctl.sim.affine_loop import simulate as simulate_affine
 
