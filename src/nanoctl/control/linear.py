@@ -59,7 +59,7 @@ class LTIParams(NamedTuple):
     D: NDArray[np.float64]  # (m, ny)
 
 
-@kernel
+@kernel(inline=True)
 def linear_feedback_step(c, s, t, y, r, v, sig):
     """``v = -K e`` with ``e = y - r``, the first m (position) errors wrapped when ``c.wrap``.
 
@@ -80,7 +80,7 @@ def linear_feedback_step(c, s, t, y, r, v, sig):
     return True
 
 
-@kernel
+@kernel(inline=True)
 def lti_step(c, s, t, y, r, v, sig):
     """A discrete state-space controller on ``e = y - r``: ``v = C s + D e``, then ``s <- A s + B e``."""
     ny = y.shape[0]

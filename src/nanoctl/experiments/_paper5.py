@@ -20,7 +20,6 @@ from typing import Any, Callable, Literal
 import numpy as np
 from pydantic import Field
 
-from nanoctl._jit import pure
 from nanoctl.config import StrictModel
 from nanoctl.control import adaptive_critic as ac
 from nanoctl.control.linear import LinearFeedbackParams, linear_feedback_step
@@ -150,17 +149,11 @@ def run_linear_trial(*, dyn, p, x0: np.ndarray, dt: float, substeps: int, n_step
     x0 = np.asarray(x0, float)
     X = np.zeros((n_steps + 1, x0.shape[0]))
     U = np.zeros((n_steps, m))
-    loop = run_closed_loop if compiled else pure(run_closed_loop)
     dist2 = np.ascontiguousarray(np.asarray(dist, float).reshape(n_steps, -1))
     c = LinearFeedbackParams(K=np.ascontiguousarray(K, dtype=float), wrap=bool(wrap))
-    dyn_into = in_place_form(dyn)
-    step = linear_feedback_step
-    if not compiled:
-        dyn, step, uref_fn = pure(dyn), pure(step), pure(uref_fn)
-        dyn_into = None if dyn_into is None else pure(dyn_into)
-    n = int(loop(dyn, dyn_into, p, step, c, np.zeros(0), uref_fn, x0, float(dt), int(substeps),
-                 np.zeros((n_steps, x0.shape[0])), dist2, int(dist_mode), np.asarray(u_max, float), float(x_bound),
-                 X, U, np.zeros((n_steps, 0))))
+    n = int(run_closed_loop(dyn, in_place_form(dyn), p, linear_feedback_step, c, np.zeros(0), uref_fn, x0, float(dt),
+                            int(substeps), np.zeros((n_steps, x0.shape[0])), dist2, int(dist_mode),
+                            np.asarray(u_max, float), float(x_bound), X, U, np.zeros((n_steps, 0)), compiled=compiled))
     return TrialResult(t=np.arange(n + 1) * dt, X=X[:n + 1], U=U[:n], n_done=n, diverged=n < n_steps)
 
 

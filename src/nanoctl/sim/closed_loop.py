@@ -11,25 +11,72 @@ the ``d(k)`` of Eq. (1), paper 5) or as an input added to the saturated control 
 The loop stops at the first non-finite state or ``|x| > x_bound``, or when the controller step returns False
 (its own signals diverged), and returns the completed steps.
 
-The uncompiled reference is ``nanoctl._jit.pure(run_closed_loop)``: the same source, run by Python.
+The uncompiled reference is ``run_closed_loop(..., compiled=False)``: the same source, run by Python.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+import types
+
 from nanoctl._jit import kernel
 from nanoctl.numerics.integrators import rk4_zoh_into
 
-__all__ = ["run_closed_loop"]
+__all__ = ["closed_loop_for", "run_closed_loop"]
+
+_STEP = None  # the controller step kernel; each specialisation of the loop binds its own (closed_loop_for)
+_LOOPS: dict = {}
 
 
-@kernel
+def closed_loop_for(step):
+    """The compiled closed loop with the controller step kernel ``step`` bound in (one per step kernel).
+
+    The loop's source is written once (:func:`_closed_loop`); each controller gets its own compiled copy in
+    which ``step`` is a global, so numba inlines it (``@kernel(inline=True)``) and no reference counting of
+    the controller's arrays is paid per sample, which a kernel passed as an argument would cost (about
+    2 us per step of the pendulum, measured). The copy is cached on disk under its own name when ``step`` is a
+    kernel of the package (a user's step kernel compiles once per process: nothing here tracks its file).
+    """
+    loop = _LOOPS.get(step)
+    if loop is None:
+        py = _closed_loop
+        g = dict(py.__globals__)
+        g["_STEP"] = step
+        fn = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+        inner = getattr(step, "py_func", step)
+        tag = f"{inner.__module__}.{inner.__qualname__}".replace(".", "_").replace("<", "").replace(">", "")
+        fn.__qualname__ = f"closed_loop__{tag}"
+        fn.__name__ = fn.__qualname__
+        fn.__doc__ = py.__doc__
+        if inner.__module__.startswith("nanoctl."):
+            loop = kernel(fn)
+        else:
+            import numba
+
+            loop = numba.njit(cache=False, nogil=True)(fn)
+        _LOOPS[step] = loop
+    return loop
+
+
 def run_closed_loop(dyn, dyn_into, p, step, c, s, u_ff, x0, dt, substeps, refs, dist, dist_mode, u_max, x_bound,
-                    X, U, SIG):
+                    X, U, SIG, compiled=True):
+    """Run :func:`_closed_loop` with ``step`` (compiled, or the same source uncompiled); returns the steps done."""
+    from nanoctl._jit import pure
+
+    loop = closed_loop_for(step)
+    if not compiled:
+        loop = pure(loop)
+        dyn, u_ff = pure(dyn), (None if u_ff is None else pure(u_ff))
+        dyn_into = None if dyn_into is None else pure(dyn_into)
+    return loop(dyn, dyn_into, p, c, s, u_ff, x0, dt, substeps, refs, dist, dist_mode, u_max, x_bound, X, U, SIG)
+
+
+def _closed_loop(dyn, dyn_into, p, c, s, u_ff, x0, dt, substeps, refs, dist, dist_mode, u_max, x_bound, X, U, SIG):
     """Run ``U.shape[0]`` samples; writes ``X`` (n+1, nx), ``U`` (n, m) applied control, ``SIG`` (n, k).
 
-    ``dyn_into``: the plant's in-place form or None; ``u_ff``: a kernel ``(x, p) -> u`` or None;
+    ``dyn_into``: the plant's in-place form or None; ``u_ff``: a kernel ``(x, p) -> u`` or None; ``u_max``
+    the bound per input, or None when the controller bounds its own output (no feed-forward then);
     ``s`` the controller state, updated in place (its final value on return). Returns the steps done.
     """
     n_steps, m = U.shape
@@ -42,8 +89,11 @@ def run_closed_loop(dyn, dyn_into, p, step, c, s, u_ff, x0, dt, substeps, refs, 
     dk = np.empty(nx)
     acc = np.empty(nx)
     for k in range(n_steps):
-        ok = step(c, s, k * dt, x, refs[k], v, SIG[k])
-        if u_ff is None:
+        ok = _STEP(c, s, k * dt, x, refs[k], v, SIG[k])
+        if u_ff is None and u_max is None:
+            for i in range(m):
+                U[k, i] = v[i]
+        elif u_ff is None:
             for i in range(m):
                 U[k, i] = min(max(v[i], -u_max[i]), u_max[i])
         else:

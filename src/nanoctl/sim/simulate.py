@@ -14,7 +14,6 @@ controllers (``e = y - r``) and passed to a callable as its third argument.
 
 from __future__ import annotations
 
-from typing import Any
 
 import numpy as np
 
@@ -77,7 +76,6 @@ def simulate(plant, controller, *, x0, n_steps: int, dt: float, rng: np.random.G
         ``t`` (n,), signals ``x`` (n, n_states) and ``u`` (n, n_inputs), the controller's own signals,
         ``status`` and ``message``.
     """
-    from nanoctl._jit import pure
     from nanoctl.control.adaptive_critic import AdaptiveCriticConfig
     from nanoctl.control.protocol import CallableController, as_controller
     from nanoctl.plants.base import in_place_form
@@ -138,13 +136,9 @@ def simulate(plant, controller, *, x0, n_steps: int, dt: float, rng: np.random.G
         names, units = tuple(cs.signal_names), tuple(cs.signal_units)
         sig = np.zeros((n, len(names)))
         u_max = np.full(m, np.inf) if cs.u_max is None else np.asarray(cs.u_max, dtype=float)
-        dyn, dyn_into, step, u_ff, loop = plant.dynamics, in_place_form(plant.dynamics), cs.step, cs.u_ff, run_closed_loop
-        if not compiled:
-            loop, dyn, step = pure(run_closed_loop), pure(dyn), pure(step)
-            dyn_into = None if dyn_into is None else pure(dyn_into)
-            u_ff = None if u_ff is None else pure(u_ff)
-        done = int(loop(dyn, dyn_into, p, step, cs.params, np.array(cs.state, dtype=float), u_ff, x0, float(dt),
-                        int(substeps), refs, dist, int(dist_mode), u_max, float(x_bound), X, U, sig))
+        done = int(run_closed_loop(plant.dynamics, in_place_form(plant.dynamics), p, cs.step, cs.params,
+                                   np.array(cs.state, dtype=float), cs.u_ff, x0, float(dt), int(substeps), refs, dist,
+                                   int(dist_mode), u_max, float(x_bound), X, U, sig, compiled=compiled))
     t = np.arange(done) * dt
     signals = {"x": X[:done], "u": U[:done]}
     sunits = {"x": "/".join(plant.state_units), "u": "/".join(plant.input_units)}
