@@ -17,7 +17,8 @@ Pushes a particle of ``R_p = 30 nm`` from A to B at ``gamma = 30 deg`` and 1000 
 Gains (paper 3 gives none): ``control.gain_rule = "band"`` designs F and K_v for a 1-nm ramp lag with a critically
 damped adaptation loop (:func:`nanoctl.control.nn_force.band_gains`); the PD uses the same K_v.
 
-The closed loop is one compiled kernel (:func:`closed_loop_k`): the controller at the sample time
+The closed loop is the compiled force loop shared with ``pushing_rl``
+(:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`, through :func:`closed_loop_k`): the controller at the sample time
 ``dt`` (zero-order hold), the plant integrated by RK4 with ``substeps`` per sample, the particle
 moved quasi-statically each sample (:mod:`nanoctl.plants.pushing`).
 
@@ -43,15 +44,14 @@ from pydantic import Field
 
 from nanoctl._jit import kernel
 from nanoctl.config import StrictModel
-from nanoctl.control.nn_force import NNForceConfig, band_gains, init as nn_init, nn_force_control_k, \
-    nn_force_update_k
-from nanoctl.control.pushing_pd import pd_control_k
+from nanoctl.control.nn_force import NNForceConfig, band_gains, init as nn_init
 from nanoctl.experiments.registry import claim
 from nanoctl.physics.contact import ContactParams
 from nanoctl.plants.piezo_stage import PiezoStageParams
-from nanoctl.plants.pushing import P_D, PushingParams, detect_events, make_pushing_params, pushing_step_k
+from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params
 from nanoctl.plants.substrate import Substrate
 from nanoctl.sim.noise import UniformNoise
+from nanoctl.sim.pushing_rl_loop import run_pushing_force_loop
 from nanoctl.sim.trajectory import Trajectory
 
 NAME = "pushing"
@@ -146,50 +146,26 @@ QUICK = {"sim.push_length": 300e-9, "sim.hold_s": 0.05, "sim.settle_s": 0.2, "si
 @kernel
 def closed_loop_k(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zeta0, W0, V, F, zeta_d,
                   omega, Q, lam, kv, kf, in_scale):
-    """Run the pushing loop for ``ref.shape[0]`` samples.
+    """Run the pushing loop for ``ref.shape[0]`` samples (:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`).
 
     ``ref`` (n, 9): ``[s_d, s_d', s_d'']`` per sample; ``dist`` (n, 3) disturbance [m];
     ``sc`` (n + 1, 2) true drift at the sample instants [m]. Returns ``(X (n+1, 6), Ppos (n+1, 2),
     OUT (n+1, 8), TAU (n, 3), FHAT (n, 3), NW (n+1,), W_final)``.
     """
     n = ref.shape[0]
-    X = np.empty((n + 1, 6))
-    PP = np.empty((n + 1, 2))
+    X = np.full((n + 1, 6), np.nan)
+    PP = np.full((n + 1, 2), np.nan)
     OUT = np.zeros((n + 1, 8))
     TAU = np.zeros((n, 3))
     FHAT = np.zeros((n, 3))
-    NW = np.zeros(n + 1)
-    x = x0.copy()
-    P = P0.copy()
+    En = np.zeros((n, 3))
+    Norms = np.zeros((n, 2))
     W = W0.copy()
-    q = p.copy()
-    q[P_D] = d0
-    X[0] = x
-    PP[0] = P
     OUT[0, 0] = zeta0
-    zeta = zeta0
-    for k in range(n):
-        s = x[:3].copy()
-        sdot = x[3:].copy()
-        sd = ref[k, 0:3].copy()
-        sdd = ref[k, 3:6].copy()
-        sddd = ref[k, 6:9].copy()
-        if use_nn:
-            tau, r, phi, fh = nn_force_control_k(W, V, s, sdot, sd, sdd, sddd, zeta, zeta_d, omega, Q, lam, kv, kf,
-                                                 in_scale)
-            W = nn_force_update_k(W, phi, r, F, dt)
-            FHAT[k] = fh
-        else:
-            tau, r = pd_control_k(s, sdot, sd, sdd, sddd, zeta, zeta_d, omega, Q, lam, kv, kf)
-        TAU[k] = tau
-        u = tau - dist[k]  # Eq. (5.2), paper 3: ... + d = tau
-        x, P, out, dnew = pushing_step_k(x, P, u, q, dt, substeps, modes, sc[k + 1].copy())
-        q[P_D] = dnew
-        zeta = out[0]
-        X[k + 1] = x
-        PP[k + 1] = P
-        OUT[k + 1] = out
-        NW[k + 1] = math.sqrt(np.sum(W * W))
+    run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, np.inf, zeta0, W, V, F, zeta_d,
+                           omega, Q, lam, kv, kf, in_scale, X, PP, OUT, TAU, En, FHAT, Norms)
+    NW = np.zeros(n + 1)
+    NW[1:] = Norms[:, 0]
     return X, PP, OUT, TAU, FHAT, NW, W
 
 

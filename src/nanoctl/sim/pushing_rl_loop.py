@@ -9,8 +9,10 @@ for ``n`` samples of ``dt`` (zero-order hold), recording every signal the experi
   kernels as the paper-5 controller, :func:`nanoctl.control.adaptive_critic.ac_features` and
   :func:`~nanoctl.control.adaptive_critic.ac_act_and_learn` (Eqs. (24)/(28) of paper 5 are (29)/(33) of
   paper 4), configured for this plant with ``m = 3`` channels (x, y, z);
-- :func:`run_pushing_nn_loop`: the "traditional NN controller" of Sec. VI, paper 4, i.e. the NN force
-  controller of paper 3 (5.13)/(5.15) discretized at ``dt`` (:mod:`nanoctl.control.nn_force` kernels).
+- :func:`run_pushing_force_loop`: the force controllers of paper 3, the NN force controller (5.13)/(5.15)
+  discretized at ``dt`` (:mod:`nanoctl.control.nn_force` kernels; the "traditional NN controller" of
+  Sec. VI, paper 4, :func:`run_pushing_nn_loop`) and the PD of the filtered error; the ``pushing``
+  experiment (paper 3) and the ``pushing_rl`` experiment (paper 4) both run it.
 
 Filtered tracking error form (5)-(7), paper 4: with ``e_s = s - s_d`` and ``s_f = e_s' + Lambda e_s``
 the adaptive critic's error mapping ``mapping = "filtered"`` with ``lam = 1 / Lambda`` gives
@@ -43,10 +45,11 @@ import numpy as np
 from nanoctl._jit import kernel
 from nanoctl.control.adaptive_critic import ac_act_and_learn, ac_features
 from nanoctl.control.nn_force import nn_force_control_k, nn_force_update_k
+from nanoctl.control.pushing_pd import pd_control_k
 from nanoctl.plants.pushing import P_D as P_D_INDEX  # slot of the indentation d in the plant vector
 from nanoctl.plants.pushing import pushing_step_k
 
-__all__ = ["run_pushing_rl_loop", "run_pushing_nn_loop", "P_D_INDEX"]
+__all__ = ["run_pushing_rl_loop", "run_pushing_force_loop", "run_pushing_nn_loop", "P_D_INDEX"]
 
 
 @kernel
@@ -120,10 +123,11 @@ def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, d
 
 
 @kernel
-def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0,
-                        W, V, F, zeta_d, omega, Q, lam, kv, kf, in_scale,
-                        X, PP, OUT, U, En, Norms):
-    """Run the pushing plant under the discretized NN force controller of paper 3.
+def run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0,
+                           W, V, F, zeta_d, omega, Q, lam, kv, kf, in_scale,
+                           X, PP, OUT, U, En, FHAT, Norms):
+    """Run the pushing plant under the force controllers of paper 3: the NN force controller (``use_nn``)
+    or the PD of the filtered error (:func:`nanoctl.control.pushing_pd.pd_control_k`).
 
     ``ref`` (n, 9): ``[s_d, s_d', s_d'']`` per sample [m, m/s, m/s^2] (drift embedded by the caller);
     ``W`` (n_h, 3) output weights (tuned in place: the final values on return), ``V`` fixed input
@@ -131,7 +135,8 @@ def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bou
     :meth:`NNForceConfig.arrays`; the other inputs as :func:`run_pushing_rl_loop`. The control (5.13) is
     held over a sample and (5.15) is stepped by forward Euler (:mod:`nanoctl.control.nn_force`).
     Outputs: ``X``, ``PP``, ``OUT``, ``U`` (n, 3) [m], ``En`` (n, 3) ``e + e' / Lambda`` [m] (the same
-    error as the online controller's e_n), ``Norms`` (n, 2) = [|W|, 0]. Returns the completed samples.
+    error as the online controller's e_n), ``FHAT`` (n, 3) the NN output f_hat (zero for the PD),
+    ``Norms`` (n, 2) = [|W|, 0]. Returns the completed samples.
     """
     n = ref.shape[0]
     x = x0.copy()
@@ -145,13 +150,19 @@ def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bou
     for k in range(n):
         s = x[:3].copy()
         sdot = x[3:].copy()
-        tau, r, phi, fh = nn_force_control_k(W, V, s, sdot, ref[k, 0:3].copy(), ref[k, 3:6].copy(),
-                                             ref[k, 6:9].copy(), zeta, zeta_d, omega, Q, lam, kv, kf,
-                                             in_scale)  # Eq. (5.13), paper 3
-        W[:, :] = nn_force_update_k(W, phi, r, F, dt)  # Eq. (5.15), paper 3, forward Euler
+        if use_nn:
+            tau, r, phi, fh = nn_force_control_k(W, V, s, sdot, ref[k, 0:3].copy(), ref[k, 3:6].copy(),
+                                                 ref[k, 6:9].copy(), zeta, zeta_d, omega, Q, lam, kv, kf,
+                                                 in_scale)  # Eq. (5.13), paper 3
+            W[:, :] = nn_force_update_k(W, phi, r, F, dt)  # Eq. (5.15), paper 3, forward Euler
+            for i in range(3):
+                FHAT[k, i] = fh[i]
+        else:
+            tau, r = pd_control_k(s, sdot, ref[k, 0:3].copy(), ref[k, 3:6].copy(), ref[k, 6:9].copy(), zeta,
+                                  zeta_d, omega, Q, lam, kv, kf)  # Eq. (5.6), paper 3 (stage model only)
         for i in range(3):
             U[k, i] = tau[i]
-            uin[i] = tau[i] - dist[k, i]
+            uin[i] = tau[i] - dist[k, i]  # Eq. (5.2), paper 3: ... + d = tau
             En[k, i] = r[i] / lam[i]  # r = e' + Lambda e, Eq. (5.1), paper 3; r / Lambda = e_n
         x, P, out, dnew = pushing_step_k(x, P, uin, q, dt, substeps, modes, sc[k + 1].copy())
         q[P_D_INDEX] = dnew
@@ -163,3 +174,13 @@ def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bou
         if not _finite_within(x, x_bound) or not np.isfinite(Norms[k, 0]):
             return k + 1
     return n
+
+
+@kernel
+def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0,
+                        W, V, F, zeta_d, omega, Q, lam, kv, kf, in_scale,
+                        X, PP, OUT, U, En, Norms):
+    """:func:`run_pushing_force_loop` with the NN force controller (the "traditional NN" of Sec. VI, paper 4)."""
+    return run_pushing_force_loop(True, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0, W, V, F,
+                                  zeta_d, omega, Q, lam, kv, kf, in_scale, X, PP, OUT, U, En,
+                                  np.zeros((ref.shape[0], 3)), Norms)
