@@ -81,29 +81,26 @@ def linear_feedback_step(c, s, t, y, r, v, sig):
 
 
 @kernel(inline=True)
+def _affine_into(M, a, N, b, out):
+    """``out = M a + N b``, each row summed in order (a controller's output or state update)."""
+    for i in range(out.shape[0]):
+        acc = 0.0
+        for j in range(a.shape[0]):
+            acc += M[i, j] * a[j]
+        for j in range(b.shape[0]):
+            acc += N[i, j] * b[j]
+        out[i] = acc
+
+
+@kernel(inline=True)
 def lti_step(c, s, t, y, r, v, sig):
     """A discrete state-space controller on ``e = y - r``: ``v = C s + D e``, then ``s <- A s + B e``."""
-    ny = y.shape[0]
-    nc = s.shape[0]
-    m = v.shape[0]
-    e = np.empty(ny)
-    for i in range(ny):
+    e = np.empty(y.shape[0])
+    for i in range(y.shape[0]):
         e[i] = y[i] - r[i]
-    for i in range(m):
-        acc = 0.0
-        for j in range(nc):
-            acc += c.C[i, j] * s[j]
-        for j in range(ny):
-            acc += c.D[i, j] * e[j]
-        v[i] = acc
-    s_new = np.empty(nc)
-    for i in range(nc):
-        acc = 0.0
-        for j in range(nc):
-            acc += c.A[i, j] * s[j]
-        for j in range(ny):
-            acc += c.B[i, j] * e[j]
-        s_new[i] = acc
-    for i in range(nc):
+    _affine_into(c.C, s, c.D, e, v)
+    s_new = np.empty(s.shape[0])
+    _affine_into(c.A, s, c.B, e, s_new)
+    for i in range(s.shape[0]):
         s[i] = s_new[i]
     return True

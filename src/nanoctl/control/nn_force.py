@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.pushing_pd import filtered_error_k, gains_from_bandwidth
+from nanoctl.control.pushing_pd import StageGains, check_stage_gains, filtered_error_k
 from nanoctl.nn.approximator import hidden, nn_output, random_input_weights
 
 __all__ = ["NNForceConfig", "NNForceState", "init", "step", "nn_force_control_k", "nn_force_update_k",
@@ -55,16 +55,9 @@ __all__ = ["NNForceConfig", "NNForceState", "init", "step", "nn_force_control_k"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class NNForceConfig:
-    """Gains, NN size and sample time of the NN force controller."""
+class NNForceConfig(StageGains):
+    """Gains, NN size and sample time of the NN force controller (sample time and gains: :class:`StageGains`)."""
 
-    dt: float = 1e-5  # [s], sample time T, Sec. VI, paper 4
-    omega: tuple[float, float, float] = (1570.0, 1570.0, 117.6)  # [rad/s], Table 1, paper 4
-    quality: tuple[float, float, float] = (20.0, 20.0, 20.0)  # [-], Table 1, paper 4
-    lam: tuple[float, float, float] = (100.0, 100.0, 100.0)  # [1/s], Lambda: Table 1, paper 4
-    k_v_explicit: tuple[float, float, float] | None = None  # [s], K_v given directly (overrides kv_ratio)
-    kv_ratio: float = 10.0  # [-], r-loop pole / Lambda (our choice, as the PD)
-    k_f: tuple[float, float, float] = (0.0, 0.0, 1.0)  # [-], force-loop gain K_f (our choice)
     learning_rate: float = 0.1  # F = 0.1 I, Table 1, paper 4
     n_hidden: int = 20  # n_a, Table 1, paper 4
     input_scale: tuple[float, float, float] = (1e-6, 1e-6, 1e-6)  # [m] (Deviation: NN input scaling)
@@ -72,29 +65,11 @@ class NNForceConfig:
     zeta_d: float = 12.77e-9  # [m], Sec. VII, paper 3
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"NNForceConfig: `dt` must be > 0 s, got {self.dt}.")
-        for name in ("omega", "quality", "lam", "input_scale"):
-            v = getattr(self, name)
-            if len(v) != 3 or not all(np.isfinite(a) and a > 0 for a in v):
-                raise ValueError(f"NNForceConfig: `{name}` needs 3 entries > 0, got {v}.")
-        if len(self.k_f) != 3:
-            raise ValueError(f"NNForceConfig: `k_f` needs 3 entries, got {self.k_f}.")
+        check_stage_gains(self, ("input_scale",))
         if not self.learning_rate >= 0:
             raise ValueError(f"NNForceConfig: `learning_rate` must be >= 0, got {self.learning_rate}.")
         if not self.n_hidden >= 1:
             raise ValueError(f"NNForceConfig: `n_hidden` must be >= 1, got {self.n_hidden}.")
-        gains_from_bandwidth(self.omega, self.lam, self.kv_ratio)
-        if self.k_v_explicit is not None and (len(self.k_v_explicit) != 3 or not all(
-                np.isfinite(v) and v > 0 for v in self.k_v_explicit)):
-            raise ValueError(f"{type(self).__name__}: `k_v_explicit` needs 3 entries > 0 s, got {self.k_v_explicit}.")
-
-    @property
-    def k_v(self) -> tuple[float, float, float]:
-        """``K_v`` [s], ``K_v,i = kv_ratio Lambda_i / w_i^2``."""
-        if self.k_v_explicit is not None:
-            return tuple(float(v) for v in self.k_v_explicit)  # type: ignore[return-value]
-        return gains_from_bandwidth(self.omega, self.lam, self.kv_ratio)
 
     def arrays(self) -> tuple[NDArray[np.float64], ...]:
         """``(omega, Q, Lambda, K_v, K_f, input_scale)`` as float arrays for the kernels."""

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.pickup_pd import check_header, errors_k
+from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k
 from nanoctl.nn.approximator import hidden, random_input_weights
 from nanoctl.observers.high_gain import HighGainObserver, observer_step
 
@@ -56,15 +56,9 @@ _C0 = 13 + _NQ  # first index after the parameters
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class CriticConfig:
+class CriticConfig(FilteredErrorHeader):
     """Adaptive critic NN controller (Sec. V.C, VI, paper 1); ``output_feedback`` adds (5.57)-(5.60)."""
 
-    sample_time: float = 1e-6  # [s], our choice (the paper is continuous-time)
-    Lambda: float = 1e-3  # [1/s], Sec. VI, paper 1
-    kv: float = 5.0  # [1/s], Sec. VI, paper 1
-    R_b: float = 50e-6  # [m], Sec. VI, paper 1
-    theta: float = 0.0  # [rad], Sec. VI, paper 1
-    m_p: float = 1e-5  # [kg], Sec. VI, paper 1
     k1: float = 0.8  # [-], Sec. VI, paper 1
     n_action: int = 10  # Sec. VI, paper 1
     n_critic: int = 5  # Sec. VI, paper 1

@@ -56,8 +56,8 @@ def check_header(sample_time: float, Lambda: float, kv: float, R_b: float, theta
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class PDConfig:
-    """PD on the filtered error (Sec. VI, paper 1)."""
+class FilteredErrorHeader:
+    """The fields every pick-up controller on the filtered error (5.8), paper 1, shares (PD, robust, critic)."""
 
     sample_time: float = 1e-6  # [s], our choice (the paper is continuous-time)
     Lambda: float = 1e-3  # [1/s], Sec. VI, paper 1
@@ -65,6 +65,11 @@ class PDConfig:
     R_b: float = 50e-6  # [m], Sec. VI, paper 1
     theta: float = 0.0  # [rad], Sec. VI, paper 1
     m_p: float = 1e-5  # [kg], Sec. VI, paper 1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PDConfig(FilteredErrorHeader):
+    """PD on the filtered error (Sec. VI, paper 1)."""
 
     def __post_init__(self) -> None:
         check_header(self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p, "PDConfig")

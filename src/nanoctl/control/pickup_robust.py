@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 from nanoctl.physics.adhesion import AdhesionEnvironment
-from nanoctl.control.pickup_pd import check_header, errors_k
+from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k
 
 _ENV = AdhesionEnvironment()
 
@@ -75,15 +75,9 @@ def f_hat_k(form, D1, D2, A_bs, A_bp, R_b, m_b, D0):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RobustConfig:
+class RobustConfig(FilteredErrorHeader):
     """Robust saturated controller (Sec. V.B and VI, paper 1)."""
 
-    sample_time: float = 1e-6  # [s], our choice (the paper is continuous-time)
-    Lambda: float = 1e-3  # [1/s], Sec. VI, paper 1
-    kv: float = 5.0  # [1/s], Sec. VI, paper 1
-    R_b: float = 50e-6  # [m], Sec. VI, paper 1
-    theta: float = 0.0  # [rad], Sec. VI, paper 1
-    m_p: float = 1e-5  # [kg], Sec. VI, paper 1
     m_b: float = 1e-7  # [kg], Sec. VI, paper 1
     hamaker_bs: float = _ENV.hamaker_bs  # [J], the plant's nominal A_bs (physics.adhesion)
     hamaker_bp: float = _ENV.hamaker_bp  # [J], the plant's nominal A_bp (used by fhat_form="model")

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 
-__all__ = ["PushingPDConfig", "PushingPDState", "init", "step", "filtered_error_k", "pd_control_k",
+__all__ = ["StageGains", "check_stage_gains", "PushingPDConfig", "PushingPDState", "init", "step", "filtered_error_k", "pd_control_k",
            "gains_from_bandwidth"]
 
 
@@ -55,8 +55,8 @@ def gains_from_bandwidth(omega: tuple[float, float, float], lam: tuple[float, fl
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class PushingPDConfig:
-    """Gains and model of the PD pushing controller (see the module Deviations)."""
+class StageGains:
+    """Sample time and filtered-error gains shared by the stage controllers of paper 3 (PD, NN force)."""
 
     dt: float = 1e-5  # [s], sample time: T of Sec. VI, paper 4 (the discretized "traditional" controller)
     omega: tuple[float, float, float] = (1570.0, 1570.0, 117.6)  # [rad/s], Table 1, paper 4
@@ -64,29 +64,41 @@ class PushingPDConfig:
     lam: tuple[float, float, float] = (100.0, 100.0, 100.0)  # [1/s], Lambda: Table 1, paper 4
     k_v_explicit: tuple[float, float, float] | None = None  # [s], K_v given directly (overrides kv_ratio)
     kv_ratio: float = 10.0  # [-], r-loop pole / Lambda (our choice: one decade)
-    k_f: tuple[float, float, float] = (0.0, 0.0, 1.0)  # [-], force-loop gain (our choice)
-    zeta_d: float = 12.77e-9  # [m], desired deflection, Sec. VII, paper 3
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"PushingPDConfig: `dt` must be > 0 s, got {self.dt}.")
-        for name in ("omega", "quality", "lam"):
-            v = getattr(self, name)
-            if len(v) != 3 or not all(np.isfinite(a) and a > 0 for a in v):
-                raise ValueError(f"PushingPDConfig: `{name}` needs 3 entries > 0, got {v}.")
-        if len(self.k_f) != 3:
-            raise ValueError(f"PushingPDConfig: `k_f` needs 3 entries, got {self.k_f}.")
-        gains_from_bandwidth(self.omega, self.lam, self.kv_ratio)
-        if self.k_v_explicit is not None and (len(self.k_v_explicit) != 3 or not all(
-                np.isfinite(v) and v > 0 for v in self.k_v_explicit)):
-            raise ValueError(f"{type(self).__name__}: `k_v_explicit` needs 3 entries > 0 s, got {self.k_v_explicit}.")
+    k_f: tuple[float, float, float] = (0.0, 0.0, 1.0)  # [-], force-loop gain K_f (our choice)
 
     @property
     def k_v(self) -> tuple[float, float, float]:
-        """``K_v`` [s] from :func:`gains_from_bandwidth`."""
+        """``K_v`` [s] from :func:`gains_from_bandwidth` (``K_v,i = kv_ratio Lambda_i / w_i^2``)."""
         if self.k_v_explicit is not None:
             return tuple(float(v) for v in self.k_v_explicit)  # type: ignore[return-value]
         return gains_from_bandwidth(self.omega, self.lam, self.kv_ratio)
+
+
+def check_stage_gains(cfg: StageGains, extra_positive: tuple[str, ...] = ()) -> None:
+    """Validate the :class:`StageGains` fields of ``cfg`` (and the 3-vectors ``extra_positive``)."""
+    who = type(cfg).__name__
+    if not (np.isfinite(cfg.dt) and cfg.dt > 0):
+        raise ValueError(f"{who}: `dt` must be > 0 s, got {cfg.dt}.")
+    for name in ("omega", "quality", "lam", *extra_positive):
+        v = getattr(cfg, name)
+        if len(v) != 3 or not all(np.isfinite(a) and a > 0 for a in v):
+            raise ValueError(f"{who}: `{name}` needs 3 entries > 0, got {v}.")
+    if len(cfg.k_f) != 3:
+        raise ValueError(f"{who}: `k_f` needs 3 entries, got {cfg.k_f}.")
+    gains_from_bandwidth(cfg.omega, cfg.lam, cfg.kv_ratio)
+    if cfg.k_v_explicit is not None and (len(cfg.k_v_explicit) != 3 or not all(
+            np.isfinite(v) and v > 0 for v in cfg.k_v_explicit)):
+        raise ValueError(f"{who}: `k_v_explicit` needs 3 entries > 0 s, got {cfg.k_v_explicit}.")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PushingPDConfig(StageGains):
+    """Gains and model of the PD pushing controller (see the module Deviations)."""
+
+    zeta_d: float = 12.77e-9  # [m], desired deflection, Sec. VII, paper 3
+
+    def __post_init__(self) -> None:
+        check_stage_gains(self)
 
     def arrays(self) -> tuple[NDArray[np.float64], ...]:
         """``(omega, Q, Lambda, K_v, K_f)`` as float arrays for the kernels."""

@@ -60,6 +60,17 @@ def _finite_within(x, bound):
     return True
 
 
+@kernel(inline=True)
+def _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT):
+    """One sample of the pushing plant from sample k: the indentation kept in ``q``, row k + 1 recorded."""
+    x, P, out, dnew = pushing_step_k(x, P, uin, q, dt, substeps, modes, sc[k + 1].copy())
+    q[P_D_INDEX] = dnew
+    X[k + 1] = x
+    PP[k + 1] = P
+    OUT[k + 1] = out
+    return x, P
+
+
 @kernel
 def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, dist, sc, x_bound,
                         mp, hp, u_max, Va, Vc, Wa, Wc, phi_a_prev, phi_c_prev, e_prev, u_prev, mem,
@@ -106,16 +117,12 @@ def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, d
             U[k, i] = u[i] * unit
             uin[i] = u[i] * unit - dist[k, i]  # Eq. (4), paper 4 / (4.9), paper 3: the stage sees tau - d
             En[k, i] = e_n[i] * unit
-        x, P, out, dnew = pushing_step_k(x, P, uin, q, dt, substeps, modes, sc[k + 1].copy())
-        q[P_D_INDEX] = dnew
+        x, P = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
         Jrec[k] = J
         Rrec[k] = r
         Ec[k] = ec
         Norms[k, 0] = math.sqrt(np.sum(Wa * Wa))
         Norms[k, 1] = math.sqrt(np.sum(Wc * Wc))
-        X[k + 1] = x
-        PP[k + 1] = P
-        OUT[k + 1] = out
         if not _finite_within(x, x_bound) or not (np.isfinite(J) and np.isfinite(Norms[k, 0])
                                                    and np.isfinite(Norms[k, 1])):
             return k + 1
@@ -164,13 +171,9 @@ def run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist
             U[k, i] = tau[i]
             uin[i] = tau[i] - dist[k, i]  # Eq. (5.2), paper 3: ... + d = tau
             En[k, i] = r[i] / lam[i]  # r = e' + Lambda e, Eq. (5.1), paper 3; r / Lambda = e_n
-        x, P, out, dnew = pushing_step_k(x, P, uin, q, dt, substeps, modes, sc[k + 1].copy())
-        q[P_D_INDEX] = dnew
-        zeta = out[0]
+        x, P = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
+        zeta = OUT[k + 1, 0]
         Norms[k, 0] = math.sqrt(np.sum(W * W))
-        X[k + 1] = x
-        PP[k + 1] = P
-        OUT[k + 1] = out
         if not _finite_within(x, x_bound) or not np.isfinite(Norms[k, 0]):
             return k + 1
     return n
