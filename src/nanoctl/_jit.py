@@ -133,3 +133,37 @@ def _pure_of(disp: Any) -> Callable[..., Any]:
 def pure(fn: Any) -> Callable[..., Any]:
     """Return the uncompiled reference of a kernel (identity for plain functions)."""
     return _pure_of(fn) if is_kernel(fn) else fn
+
+
+_BOUND: dict = {}
+
+
+def bind(template: Callable[..., Any], **kernels: Any) -> Any:
+    """A compiled copy of the plain function ``template`` with the module globals ``kernels`` bound in.
+
+    Written once, compiled per binding: ``bind(_closed_loop, _STEP=critic_step)`` or
+    ``bind(_rk4_template, _F=dynamics)``. Inside the copy the bound kernels are globals, so numba calls (and,
+    with ``@kernel(inline=True)``, inlines) them directly; a kernel passed as a value instead cannot be cached
+    when the caller is itself a cached kernel, and costs reference counting per call. Each copy gets its own
+    name (template + bound kernels), hence its own disk cache; a binding to a kernel from outside the package
+    compiles once per process (nothing here tracks the user's file). Copies are memoised per binding.
+    """
+    key = (template, tuple(sorted(kernels.items(), key=lambda kv: kv[0])))
+    try:
+        return _BOUND[key]
+    except (KeyError, TypeError):
+        pass
+    g = dict(template.__globals__)
+    g.update(kernels)
+    fn = types.FunctionType(template.__code__, g, template.__name__, template.__defaults__, template.__closure__)
+    tags = []
+    outside = False
+    for name, k in sorted(kernels.items()):
+        inner = getattr(k, "py_func", k)
+        outside = outside or not inner.__module__.startswith("nanoctl.")
+        tags.append(f"{inner.__module__}.{inner.__qualname__}".replace(".", "_").replace("<", "").replace(">", ""))
+    fn.__qualname__ = fn.__name__ = f"{template.__name__}__{'__'.join(tags)}"
+    fn.__doc__ = template.__doc__
+    compiled = numba.njit(cache=False, nogil=True)(fn) if outside else kernel(fn)
+    _BOUND[key] = compiled
+    return compiled

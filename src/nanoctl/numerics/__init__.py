@@ -1,6 +1,6 @@
 """Numerical building blocks below the controllers: fixed-step integrators and ZOH discretisation.
 
-Layering: physics -> plants -> numerics -> nn -> control/observers -> sim -> experiments -> cli.
+Layering: numerics -> physics -> plants -> nn -> control/observers -> sim -> experiments -> cli.
 Nothing here imports a plant, a controller or the simulator.
 """
 

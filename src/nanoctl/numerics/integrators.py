@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from nanoctl._jit import kernel
+from nanoctl._jit import bind, kernel
 
-__all__ = ["rk4_step", "rk4_step_into", "rk4_zoh", "rk4_zoh_into"]
+__all__ = ["rk4_step", "rk4_step_into", "rk4_zoh", "rk4_zoh_into", "rk4_zoh_of"]
+
+_F = None  # the dynamics kernel of a bound copy of _rk4_zoh_bound (rk4_zoh_of)
 
 
 @kernel(inline=True)
@@ -97,3 +99,34 @@ def rk4_zoh(f, t, x, u, p, dt, substeps):
     n = x.shape[0]
     rk4_zoh_into(f, t, y, u, p, dt, substeps, np.empty(n), np.empty(n), np.empty(n))
     return y
+
+
+def _rk4_zoh_bound(t, x, u, p, dt, substeps):
+    """:func:`rk4_zoh` of the bound dynamics ``_F``: ``substeps`` classical RK4 steps, ``u`` held.
+
+    Notes
+    -----
+    The stages as in :func:`rk4_step_into` (Butcher 2008, Sec. 32): k1 = f(t, y), k2 = f(t + h/2, y + h/2 k1),
+    k3 = f(t + h/2, y + h/2 k2), k4 = f(t + h, y + h k3), y+ = y + h/6 (((k1 + 2 k2) + 2 k3) + k4),
+    the same operations in the same order, so the result is the same to the last bit.
+    """
+    h = dt / substeps
+    y = x.copy()
+    for i in range(substeps):
+        ti = t + i * h
+        k1 = _F(ti, y, u, p)
+        k2 = _F(ti + 0.5 * h, y + 0.5 * h * k1, u, p)
+        k3 = _F(ti + 0.5 * h, y + 0.5 * h * k2, u, p)
+        k4 = _F(ti + h, y + h * k3, u, p)
+        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return y
+
+
+def rk4_zoh_of(f):
+    """``rk4_zoh`` with the dynamics kernel ``f`` bound in: ``step(t, x, u, p, dt, substeps) -> x_next``.
+
+    For a kernel that integrates a plant inside itself (the pick-up and pushing plant steps): numba cannot
+    cache a kernel that passes another kernel as a value, so the integrator is bound to the dynamics
+    (:func:`nanoctl._jit.bind`) and called by name.
+    """
+    return bind(_rk4_zoh_bound, _F=f)

@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.numerics.integrators import rk4_zoh_of
 from nanoctl.plants.base import Plant
 from nanoctl.physics.adhesion import (
     AdhesionEnvironment, capillary_sphere_plane_k, electrostatic_sphere_k, roughness_factor_k,
@@ -199,6 +200,9 @@ def dynamics(t, x, u, p):
     return dx
 
 
+_rk4 = rk4_zoh_of(dynamics)  # RK4 of (4.1)-(4.3) under zero-order hold
+
+
 @kernel
 def _project_hard(x, p):
     """Rigid inelastic contact: project gaps below D0 back, remove closing velocity (momentum kept).
@@ -243,13 +247,7 @@ def step_plant(x, u, p, dt, substeps):
     y = x.copy()
     N = np.zeros(2)
     for i in range(substeps):
-        # classical RK4 (Butcher 2008, Sec. 32), written out: passing `dynamics` to
-        # sim.rk4_step as a value stops numba from caching this kernel.
-        k1 = dynamics(0.0, y, u, p)
-        k2 = dynamics(0.0, y + 0.5 * h * k1, u, p)
-        k3 = dynamics(0.0, y + 0.5 * h * k2, u, p)
-        k4 = dynamics(0.0, y + h * k3, u, p)
-        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        y = _rk4(0.0, y, u, p, h, 1)  # classical RK4 of (4.1)-(4.3), input held (nanoctl.numerics)
         if p[14] != 0.0:
             y, J = _project_hard(y, p)
             N[0] += J[0] / dt

@@ -53,6 +53,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.numerics.integrators import rk4_zoh_of
 from nanoctl.physics.contact import ContactParams, contact_forces_k, jamming_angle, jkr_contact_k, \
     particle_substrate_adhesion
 from nanoctl.plants.base import Plant
@@ -224,22 +225,7 @@ def pushing_dynamics(t, x, u, p):
     return dx
 
 
-@kernel
-def _rk4_pushing(x, u, p, dt, substeps):
-    """RK4 (Butcher 2008, Sec. 32) of :func:`pushing_dynamics` over ``dt`` with ``u`` held (zero-order hold).
-
-    Written out rather than calling :func:`nanoctl.numerics.integrators.rk4_zoh` with the dynamics as a
-    first-class function, which numba cannot cache.
-    """
-    h = dt / substeps
-    y = x.copy()
-    for i in range(substeps):
-        k1 = pushing_dynamics(0.0, y, u, p)
-        k2 = pushing_dynamics(0.0, y + 0.5 * h * k1, u, p)
-        k3 = pushing_dynamics(0.0, y + 0.5 * h * k2, u, p)
-        k4 = pushing_dynamics(0.0, y + h * k3, u, p)
-        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return y
+_rk4_pushing = rk4_zoh_of(pushing_dynamics)  # RK4 of (4.9) under zero-order hold
 
 
 @kernel
@@ -303,7 +289,7 @@ def pushing_step_k(x, P, u, p, dt, substeps, modes, sc):
             touching = 1.0
     q[P_CONTACT] = touching
     q[P_ZSUB] = z_sub
-    x_new = _rk4_pushing(x, u, q, dt, substeps)
+    x_new = _rk4_pushing(0.0, x, u, q, dt, substeps)  # zero-order hold over the sample (nanoctl.numerics)
     # particle kinematics at the new tip position
     beta1, F_ps1, F_tp1, f_ps1, f_tp1, F_z1, zeta1 = contact_forces_k(
         x_new[2], z_sub, p[P_D], p[P_HSET], R, p[P_APS], p[P_MU], p[P_ALPHA], p[P_KZ])

@@ -18,45 +18,23 @@ from __future__ import annotations
 
 import numpy as np
 
-import types
-
-from nanoctl._jit import kernel
+from nanoctl._jit import bind
 from nanoctl.numerics.integrators import rk4_zoh_into
 
 __all__ = ["closed_loop_for", "run_closed_loop"]
 
-_STEP = None  # the controller step kernel; each specialisation of the loop binds its own (closed_loop_for)
-_LOOPS: dict = {}
+_STEP = None  # the controller step kernel; each compiled copy of the loop binds its own (closed_loop_for)
 
 
 def closed_loop_for(step):
-    """The compiled closed loop with the controller step kernel ``step`` bound in (one per step kernel).
+    """The compiled closed loop with the controller step kernel ``step`` bound in (one copy per step kernel).
 
-    The loop's source is written once (:func:`_closed_loop`); each controller gets its own compiled copy in
-    which ``step`` is a global, so numba inlines it (``@kernel(inline=True)``) and no reference counting of
-    the controller's arrays is paid per sample, which a kernel passed as an argument would cost (about
-    2 us per step of the pendulum, measured). The copy is cached on disk under its own name when ``step`` is a
-    kernel of the package (a user's step kernel compiles once per process: nothing here tracks its file).
+    The loop's source is written once (:func:`_closed_loop`); each controller gets its own compiled copy
+    (:func:`nanoctl._jit.bind`) in which ``step`` is a global, so numba inlines it (``@kernel(inline=True)``)
+    and no reference counting of the controller's arrays is paid per call, which a kernel passed as an
+    argument would cost.
     """
-    loop = _LOOPS.get(step)
-    if loop is None:
-        py = _closed_loop
-        g = dict(py.__globals__)
-        g["_STEP"] = step
-        fn = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
-        inner = getattr(step, "py_func", step)
-        tag = f"{inner.__module__}.{inner.__qualname__}".replace(".", "_").replace("<", "").replace(">", "")
-        fn.__qualname__ = f"closed_loop__{tag}"
-        fn.__name__ = fn.__qualname__
-        fn.__doc__ = py.__doc__
-        if inner.__module__.startswith("nanoctl."):
-            loop = kernel(fn)
-        else:
-            import numba
-
-            loop = numba.njit(cache=False, nogil=True)(fn)
-        _LOOPS[step] = loop
-    return loop
+    return bind(_closed_loop, _STEP=step)
 
 
 def run_closed_loop(dyn, dyn_into, p, step, c, s, u_ff, x0, dt, substeps, refs, dist, dist_mode, u_max, x_bound,
