@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.pickup_pd import check_header, errors_k
+from nanoctl.control.pickup_pd import check_header, errors_k, signals_k
 from nanoctl.nn.approximator import hidden, random_input_weights
 
 __all__ = ["AdaptiveConfig", "AdaptiveState", "init", "step", "step_k"]
@@ -131,12 +131,7 @@ def step_k(c, s, y, D0):
     s_new = s.copy()
     s_new[0] = a * s[0] + (1.0 - a) / kv * (v - tau) if kv > 0.0 else s[0] + dt * (v - tau)  # as (5.21)
     s_new[1:1 + n] = w + dt * c[6] * (phi * e_u - c[7] * abs(e_u) * w)  # e-modification law, [1]
-    sig = np.empty(4)
-    sig[0] = r
-    sig[1] = Fh
-    sig[2] = e_u
-    sig[3] = np.sqrt(np.dot(w, w))
-    return s_new, v, sig
+    return s_new, v, signals_k(r, Fh, e_u, np.sqrt(np.dot(w, w)))
 
 
 def step(config: AdaptiveConfig, state: AdaptiveState, y: NDArray[np.float64], r: float) -> tuple[AdaptiveState, float, dict[str, float]]:

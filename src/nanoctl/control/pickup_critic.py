@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k
+from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k, signals_k
 from nanoctl.nn.approximator import hidden, random_input_weights
 from nanoctl.observers.high_gain import HighGainObserver, observer_step
 
@@ -196,12 +196,7 @@ def step_k(c, s, y, D0):
     s_new[0] = s[0] + dt * r * r  # Eq. (5.37), paper 1: z = int r^2
     if of:
         s_new[i:i + 4] = observer_step(xh, y[0], y[2], v, q, dt)  # Eq. (5.57), paper 1
-    sig = np.empty(4)
-    sig[0] = r
-    sig[1] = Fh
-    sig[2] = R
-    sig[3] = np.sqrt(np.dot(w1, w1))
-    return s_new, v, sig
+    return s_new, v, signals_k(r, Fh, R, np.sqrt(np.dot(w1, w1)))
 
 
 def step(config: CriticConfig, state: CriticState, y: NDArray[np.float64], r: float) -> tuple[CriticState, float, dict[str, float]]:

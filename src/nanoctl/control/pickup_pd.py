@@ -25,8 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.numerics.small import vec4
 
-__all__ = ["PDConfig", "PDState", "init", "step", "step_k", "errors_k", "N_SIGNALS", "SIGNALS"]
+__all__ = ["PDConfig", "PDState", "init", "step", "step_k", "errors_k", "N_SIGNALS", "SIGNALS", "signals_k"]
 
 N_SIGNALS = 4
 SIGNALS = ("r", "e", "aux1", "aux2")  # per-controller meaning in each module's docstring
@@ -88,15 +89,15 @@ class PDState:
         return np.zeros(1)
 
 
+signals_k = vec4  # the four diagnostic signals of a pick-up controller step (SIGNALS; meaning per controller)
+
+
 @kernel
 def step_k(c, s, y, D0):
     """PD step: ``v = -Lambda D_2_dot - k_v r`` (Sec. VI, paper 1). Signals ``[r, e, 0, 0]``."""
     D2, D2d, e, r = errors_k(c, y, D0)
     v = -c[1] * D2d - c[2] * r  # Sec. VI, paper 1: PD on the filtered tracking error
-    sig = np.zeros(4)
-    sig[0] = r
-    sig[1] = e
-    return s.copy(), v, sig
+    return s.copy(), v, signals_k(r, e, 0.0, 0.0)
 
 
 def init(config: PDConfig, rng: np.random.Generator | None = None) -> PDState:

@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 from nanoctl.physics.adhesion import AdhesionEnvironment
-from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k
+from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k, signals_k
 
 _ENV = AdhesionEnvironment()
 
@@ -159,12 +159,7 @@ def step_k(c, s, y, D0):
     s_new = np.empty(2)
     s_new[0] = ed
     s_new[1] = tau
-    sig = np.empty(4)
-    sig[0] = r
-    sig[1] = e_u
-    sig[2] = v1
-    sig[3] = Fh
-    return s_new, v, sig
+    return s_new, v, signals_k(r, e_u, v1, Fh)
 
 
 def init(config: RobustConfig, rng: np.random.Generator | None = None) -> RobustState:

@@ -1,13 +1,7 @@
-"""Plants: frozen parameter objects plus dynamics kernels ``dynamics(t, x, u, p)``.
+"""Plants: frozen parameter objects plus dynamics kernels ``dynamics(t, x, u, p)``, each with a ``Plant`` record.
 
-Public names are re-exported lazily (importing this package does not import every module):
-- ``base``: Plant
-- ``pendulum``: PendulumParams, pendulum_dynamics, make_pendulum
-- ``two_link``: TwoLinkParams, two_link_dynamics, make_two_link
-- ``pickup``: PickupParams, PickupPlant, make_pickup
-- ``piezo_stage``: PiezoStageParams, stage_dynamics
-- ``substrate``: Substrate
-- ``pushing``: PushingParams, make_pushing_params, make_pushing
+The names below are re-exported lazily, so importing this package does not import every plant module;
+``nanoctl.make_plant(name)`` builds a plant record by the name ``nanoctl list`` shows.
 """
 
 from nanoctl._lazy import lazy_exports

@@ -52,6 +52,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 from nanoctl.numerics.integrators import rk4_zoh_of
+from nanoctl.numerics.small import vec4
 from nanoctl.plants.base import Plant
 from nanoctl.physics.adhesion import (
     AdhesionEnvironment, capillary_sphere_plane_k, electrostatic_sphere_k, roughness_factor_k,
@@ -170,12 +171,7 @@ def forces(x, p):
             N_bp = max(0.0, p[15] * (p[5] - D2) - p[17] * D2d)
         if D1 < p[5]:
             N_bs = max(0.0, p[15] * (p[5] - D1) - p[16] * x[3])
-    out = np.empty(4)
-    out[0] = F_bp
-    out[1] = F_bs
-    out[2] = N_bp
-    out[3] = N_bs
-    return out
+    return vec4(F_bp, F_bs, N_bp, N_bs)
 
 
 @kernel

@@ -61,6 +61,18 @@ def _finite_within(x, bound):
 
 
 @kernel(inline=True)
+def _start(x0, P0, d0, p, X, PP):
+    """Working copies of the stage state, the particle and the plant vector (indentation ``d0``); row 0 recorded."""
+    x = x0.copy()
+    P = P0.copy()
+    q = p.copy()
+    q[P_D_INDEX] = d0
+    X[0] = x
+    PP[0] = P
+    return x, P, q
+
+
+@kernel(inline=True)
 def _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT):
     """One sample of the pushing plant from sample k: the indentation kept in ``q``, row k + 1 recorded."""
     x, P, out, dnew = pushing_step_k(x, P, uin, q, dt, substeps, modes, sc[k + 1].copy())
@@ -100,12 +112,7 @@ def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, d
     y = np.empty(m)
     v = np.empty(m)
     uin = np.empty(m)
-    x = x0.copy()
-    P = P0.copy()
-    q = p.copy()
-    q[P_D_INDEX] = d0
-    X[0] = x
-    PP[0] = P
+    x, P, q = _start(x0, P0, d0, p, X, PP)
     for k in range(n):
         for i in range(m):
             y[i] = x[i] / unit
@@ -146,12 +153,7 @@ def run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist
     ``Norms`` (n, 2) = [|W|, 0]. Returns the completed samples.
     """
     n = ref.shape[0]
-    x = x0.copy()
-    P = P0.copy()
-    q = p.copy()
-    q[P_D_INDEX] = d0
-    X[0] = x
-    PP[0] = P
+    x, P, q = _start(x0, P0, d0, p, X, PP)
     zeta = zeta0
     uin = np.empty(3)
     for k in range(n):
