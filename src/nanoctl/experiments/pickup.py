@@ -271,7 +271,7 @@ def closed_loop(kind, c, s0, p, x0, W, Rho, dt, substeps, n):
     X[0] = x0
     x = x0.copy()
     s = s0.copy()
-    D0 = p[5]
+    D0 = p.D0
     h = dt / substeps
     u = np.zeros(3)
     for k in range(n):

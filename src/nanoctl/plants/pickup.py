@@ -46,6 +46,7 @@ The detachment condition (4.5) ``F_ext > 2 pi R_b W`` is evaluated by
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -62,17 +63,39 @@ from nanoctl.physics.adhesion import (
 __all__ = [
     "PickupParams", "PickupPlant", "dynamics", "forces", "gap", "gap_rate", "step_plant", "integrate",
     "unknown_function", "detachment_force", "detect_events", "Events", "STATE_NAMES", "STATE_UNITS",
-    "P_INDEX", "make_pickup",
+    "P_INDEX", "PickupKernelParams", "make_pickup",
 ]
 
 STATE_NAMES = ("Y_p", "Y_p_dot", "D_1", "D_1_dot")
 STATE_UNITS = ("m", "m/s", "m", "m/s")
 
-# Layout of the parameter vector ``p`` passed to the kernels.
-P_INDEX = {name: i for i, name in enumerate((
-    "m_p", "m_b", "R_b", "g", "theta", "D0", "A_bp", "A_bs", "roughness", "gamma", "film", "meniscus",
-    "F_elec_bp", "F_elec_bs", "hard", "k_contact", "c_bs", "c_bp"))}
-_MP, _MB, _RB, _G, _TH, _D0, _ABP, _ABS, _ROUGH, _GAM, _FILM, _MEN, _EBP, _EBS, _HARD, _K, _CBS, _CBP = range(18)
+
+
+class PickupKernelParams(NamedTuple):
+    """The parameters the kernels read by name (:meth:`PickupParams.as_array`); SI units."""
+
+    m_p: float  # probe mass [kg]
+    m_b: float  # ball mass [kg]
+    R_b: float  # ball radius [m]
+    g: float  # gravity [m/s^2]
+    theta: float  # probe inclination [rad]
+    D0: float  # contact distance [m]
+    A_bp: float  # Hamaker constant ball-probe [J]
+    A_bs: float  # Hamaker constant ball-substrate [J]
+    roughness: float  # roughness of Eq. (3.2), paper 1 [m]
+    gamma: float  # surface tension of water [N/m]
+    film: float  # water film thickness [m]
+    meniscus: float  # meniscus radius [m]
+    F_elec_bp: float  # electrostatic force, Eq. (3.4), paper 1, ball-probe [N]
+    F_elec_bs: float  # the same, ball-substrate [N]
+    hard: float  # 1.0: hard contact, 0.0: penalty
+    k_contact: float  # penalty stiffness [N/m]
+    c_bs: float  # penalty damping ball-substrate [N s/m]
+    c_bp: float  # penalty damping ball-probe [N s/m]
+
+
+# Layout of the parameters as a vector (``np.asarray(params.as_array())``), kept for readers of old files.
+P_INDEX = {name: i for i, name in enumerate(PickupKernelParams._fields)}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -107,8 +130,8 @@ class PickupParams:
         if self.initial_gap <= self.D0:
             raise ValueError(f"PickupParams: `initial_gap` must exceed D0 = {self.D0} m, got {self.initial_gap}.")
 
-    def as_array(self) -> NDArray[np.float64]:
-        """The parameter vector ``p`` of the kernels (layout :data:`P_INDEX`)."""
+    def as_array(self) -> PickupKernelParams:
+        """The parameters ``p`` of the kernels, read by name (``p.D0``); ``np.asarray(p)`` is the vector."""
         env = self.env
         d_ball = 2.0 * self.R_b
         # Eq. (3.4), paper 1: both interfaces are walls for the ball, so d = d_ball (d2 = inf).
@@ -116,12 +139,12 @@ class PickupParams:
         m_red = self.m_p * self.m_b / (self.m_p + self.m_b)
         k = self.contact_stiffness
         zeta = self.contact_damping_ratio
-        return np.array([
-            self.m_p, self.m_b, self.R_b, self.g, self.theta, self.D0, env.hamaker_bp, env.hamaker_bs,
-            env.roughness, env.surface_tension, env.film_thickness, env.meniscus, f_el, f_el,
-            1.0 if self.contact == "hard" else 0.0, k,
-            2.0 * zeta * np.sqrt(k * self.m_b), 2.0 * zeta * np.sqrt(k * m_red),
-        ])
+        return PickupKernelParams(
+            float(self.m_p), float(self.m_b), float(self.R_b), float(self.g), float(self.theta), float(self.D0),
+            float(env.hamaker_bp), float(env.hamaker_bs), float(env.roughness), float(env.surface_tension),
+            float(env.film_thickness), float(env.meniscus), float(f_el), float(f_el),
+            1.0 if self.contact == "hard" else 0.0, float(k),
+            float(2.0 * zeta * np.sqrt(k * self.m_b)), float(2.0 * zeta * np.sqrt(k * m_red)))
 
     def initial_state(self) -> NDArray[np.float64]:
         """Ball resting at ``D_1 = D_0``, probe at rest ``initial_gap`` above it (Sec. VI, paper 1)."""
@@ -134,20 +157,20 @@ class PickupParams:
 @kernel
 def gap(x, p):
     """Probe-ball gap ``D_2`` from Eq. (4.3), paper 1: ``Y_p = D_1 + R_b + (R_b + D_2) cos theta``."""
-    return (x[0] - x[2] - p[2]) / np.cos(p[4]) - p[2]
+    return (x[0] - x[2] - p.R_b) / np.cos(p.theta) - p.R_b
 
 
 @kernel
 def gap_rate(x, p):
     """``D_2_dot = (Y_p_dot - D_1_dot) / cos theta``; Eq. (5.2), paper 1 (theta = 0)."""
-    return (x[1] - x[3]) / np.cos(p[4])
+    return (x[1] - x[3]) / np.cos(p.theta)
 
 
 @kernel
 def _adhesion(D, A, p):
-    Dc = max(D, p[5])  # Deviation: evaluated at max(D, D0) (module Notes)
-    f = roughness_factor_k(Dc, p[8]) * van_der_waals_sphere_plane_k(A, p[2], Dc)  # Eqs. (3.1)-(3.2), paper 1
-    f += capillary_sphere_plane_k(p[9], p[2], D, p[10], p[11])  # Eq. (3.3), paper 1
+    Dc = max(D, p.D0)  # Deviation: evaluated at max(D, D0) (module Notes)
+    f = roughness_factor_k(Dc, p.roughness) * van_der_waals_sphere_plane_k(A, p.R_b, Dc)  # Eqs. (3.1)-(3.2), paper 1
+    f += capillary_sphere_plane_k(p.gamma, p.R_b, D, p.film, p.meniscus)  # Eq. (3.3), paper 1
     return f
 
 
@@ -162,15 +185,15 @@ def forces(x, p):
     D1 = x[2]
     D2 = gap(x, p)
     D2d = gap_rate(x, p)
-    F_bp = _adhesion(D2, p[6], p) + p[12]  # + F_bp^elec, Eq. (3.4), paper 1
-    F_bs = _adhesion(D1, p[7], p) + p[13]  # + F_bs^elec
+    F_bp = _adhesion(D2, p.A_bp, p) + p.F_elec_bp  # + F_bp^elec, Eq. (3.4), paper 1
+    F_bs = _adhesion(D1, p.A_bs, p) + p.F_elec_bs  # + F_bs^elec
     N_bp = 0.0
     N_bs = 0.0
-    if p[14] == 0.0:
-        if D2 < p[5]:
-            N_bp = max(0.0, p[15] * (p[5] - D2) - p[17] * D2d)
-        if D1 < p[5]:
-            N_bs = max(0.0, p[15] * (p[5] - D1) - p[16] * x[3])
+    if p.hard == 0.0:
+        if D2 < p.D0:
+            N_bp = max(0.0, p.k_contact * (p.D0 - D2) - p.c_bp * D2d)
+        if D1 < p.D0:
+            N_bs = max(0.0, p.k_contact * (p.D0 - D1) - p.c_bs * x[3])
     return vec4(F_bp, F_bs, N_bp, N_bs)
 
 
@@ -186,13 +209,13 @@ def dynamics(t, x, u, p):
     contact reactions ``N`` added against the adhesion (module Notes).
     """
     f = forces(x, p)
-    c = np.cos(p[4])
+    c = np.cos(p.theta)
     F_bp_net = f[0] - f[2]
     dx = np.empty(4)
     dx[0] = x[1]
-    dx[1] = (u[0] * np.sin(0.5 * np.pi - p[4]) - F_bp_net * c - p[0] * p[3] + u[1]) / p[0]  # Eq. (4.1), paper 1
+    dx[1] = (u[0] * np.sin(0.5 * np.pi - p.theta) - F_bp_net * c - p.m_p * p.g + u[1]) / p.m_p  # Eq. (4.1), paper 1
     dx[2] = x[3]
-    dx[3] = (F_bp_net * c - f[1] + f[3] - p[1] * p[3] + u[2]) / p[1]  # Eq. (4.2), paper 1
+    dx[3] = (F_bp_net * c - f[1] + f[3] - p.m_b * p.g + u[2]) / p.m_b  # Eq. (4.2), paper 1
     return dx
 
 
@@ -206,24 +229,24 @@ def _project_hard(x, p):
     Returns the new state and the impulses ``[J_bp, J_bs]`` [N s] the contacts applied to the ball.
     """
     y = x.copy()
-    D0 = p[5]
-    c = np.cos(p[4])
+    D0 = p.D0
+    c = np.cos(p.theta)
     J_bp = 0.0
     J_bs = 0.0
     if y[2] < D0:  # Eq. (4.4), paper 1: substrate reaction at D1 = D0
         y[2] = D0
         if y[3] < 0.0:
-            J_bs = -p[1] * y[3]
+            J_bs = -p.m_b * y[3]
             y[3] = 0.0
-    D2 = (y[0] - y[2] - p[2]) / c - p[2]
+    D2 = (y[0] - y[2] - p.R_b) / c - p.R_b
     if D2 < D0:
-        y[0] = y[2] + p[2] + (p[2] + D0) * c
+        y[0] = y[2] + p.R_b + (p.R_b + D0) * c
         if y[1] - y[3] < 0.0:
-            vc = (p[0] * y[1] + p[1] * y[3]) / (p[0] + p[1])
+            vc = (p.m_p * y[1] + p.m_b * y[3]) / (p.m_p + p.m_b)
             if y[2] <= D0 and vc < 0.0:
-                J_bs += -(p[0] + p[1]) * vc
+                J_bs += -(p.m_p + p.m_b) * vc
                 vc = 0.0
-            J_bp = p[0] * (vc - y[1])  # what the probe loses goes through the ball
+            J_bp = p.m_p * (vc - y[1])  # what the probe loses goes through the ball
             y[1] = vc
             y[3] = vc
     out = np.empty(2)
@@ -244,11 +267,11 @@ def step_plant(x, u, p, dt, substeps):
     N = np.zeros(2)
     for i in range(substeps):
         y = _rk4(0.0, y, u, p, h, 1)  # classical RK4 of (4.1)-(4.3), input held (nanoctl.numerics)
-        if p[14] != 0.0:
+        if p.hard != 0.0:
             y, J = _project_hard(y, p)
             N[0] += J[0] / dt
             N[1] += J[1] / dt
-    if p[14] == 0.0:
+    if p.hard == 0.0:
         f = forces(y, p)
         N[0] = f[2]
         N[1] = f[3]
@@ -279,7 +302,7 @@ def unknown_function(x, p):
     """
     u = np.zeros(3)
     dx = dynamics(0.0, x, u, p)
-    return (dx[1] - dx[3]) / np.cos(p[4])
+    return (dx[1] - dx[3]) / np.cos(p.theta)
 
 
 def detachment_force(params: PickupParams) -> float:
