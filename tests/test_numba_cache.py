@@ -43,3 +43,16 @@ def test_only_package_kernels_get_a_stable_uuid(tmp_path, monkeypatch):
 
     # a user's kernel keeps numba's random UUID: nothing here tracks edits of the user's files
     assert not user_plant.my_dynamics._uuid.startswith("nanoctl:")
+
+
+def test_first_run_notice_says_compiling_when_the_cache_is_empty(tmp_path, monkeypatch):
+    import numba
+
+    from nanoctl import _jit
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "empty"))
+    assert _jit.cache_is_cold()
+    assert "compiling" in _jit.first_run_notice() and f"about {_jit.COLD_EXTRA_S} s" in _jit.first_run_notice()
+    (tmp_path / "empty" / "sim").mkdir(parents=True)
+    (tmp_path / "empty" / "sim" / "x.nbi").write_bytes(b"")
+    assert not _jit.cache_is_cold() and _jit.first_run_notice() is None

@@ -46,7 +46,25 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
                  or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "nanoctl" / "numba")
     numba.config.CACHE_DIR = str(_base / _SOURCE_HASH)
 
-__all__ = ["kernel", "pure", "is_kernel"]
+__all__ = ["kernel", "pure", "is_kernel", "bind", "cache_is_cold", "first_run_notice"]
+
+#: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run [s]
+#: (docs/architecture.md, "The compiled-code cache"); the notice quotes it.
+COLD_EXTRA_S = 60
+
+
+def cache_is_cold() -> bool:
+    """True when no compiled code of this package version is on disk yet (the next runs will compile)."""
+    d = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
+    return d is None or not d.is_dir() or not any(d.rglob("*.nbi"))
+
+
+def first_run_notice() -> str | None:
+    """A one-line notice for the first run of this version ("compiling, about N s"), or None when warm."""
+    if not cache_is_cold():
+        return None
+    return (f"nanoctl: first run of this version: compiling the numerical kernels (about {COLD_EXTRA_S} s on one "
+            f"core, once; later runs load them from {numba.config.CACHE_DIR}).")
 
 
 def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, numpy_errors: bool = False) -> Any:

@@ -202,3 +202,20 @@ def test_every_plant_has_a_record():
         plant = nanoctl.make_plant(name)
         assert isinstance(plant, nanoctl.Plant)
         assert len(plant.state_names) == plant.n_states
+
+
+def test_pickup_events_are_declared_by_the_plant_and_recorded():
+    # constant downward force on the probe from 5 um above the ball: it falls, touches, presses
+    plant = nanoctl.make_plant("pickup", initial_gap=5e-6)
+    x0 = plant.params.initial_state()
+    traj = nanoctl.simulate(plant, lambda t, y: [-1e-4, 0.0, 0.0], x0=x0, n_steps=400, dt=1e-6, substeps=5)
+    ev = traj.events
+    assert set(ev) == {"contact_time_s", "capture_time_s", "captured", "loss_time_s", "damage_time_s",
+                       "peak_contact_force_N"}
+    # free fall under (1e-4 N + m_p g) / m_p = 19.81 m/s^2: 5 um takes sqrt(2 * 5e-6 / 19.81) = 0.71 ms > 0.4 ms,
+    # so no contact within the run; with 100x the force (1000 m/s^2): sqrt(1e-5 / 1000) = 0.1 ms
+    assert ev["contact_time_s"] is None
+    traj = nanoctl.simulate(plant, lambda t, y: [-1e-2, 0.0, 0.0], x0=x0, n_steps=400, dt=1e-6, substeps=5)
+    assert traj.events["contact_time_s"] == pytest.approx(1.0e-4, rel=0.05)
+    assert nanoctl.simulate(nanoctl.make_plant("pendulum"), np.zeros((1, 2)), x0=np.zeros(2), n_steps=2,
+                            dt=0.1).events == {}

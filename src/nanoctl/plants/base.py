@@ -55,6 +55,9 @@ class Plant:
     # typical magnitudes of the states and inputs (the finite-difference steps of `linearize` scale with them)
     state_scale: tuple[float, ...] | None = None
     input_scale: tuple[float, ...] | None = None
+    # the plant's events: a function (t, X, U, params) -> {name: value} that nanoctl.simulate applies to each
+    # run (pick-up: contact, capture, loss, damage); None when the plant declares none
+    events: Any = None
 
     def __post_init__(self) -> None:
         from nanoctl.errors import ConfigError

@@ -63,7 +63,7 @@ from nanoctl.physics.adhesion import (
 __all__ = [
     "PickupParams", "PickupPlant", "dynamics", "forces", "gap", "gap_rate", "step_plant", "integrate",
     "unknown_function", "detachment_force", "detect_events", "Events", "STATE_NAMES", "STATE_UNITS",
-    "P_INDEX", "PickupKernelParams", "make_pickup",
+    "P_INDEX", "PickupKernelParams", "make_pickup", "run_events",
 ]
 
 STATE_NAMES = ("Y_p", "Y_p_dot", "D_1", "D_1_dot")
@@ -399,4 +399,19 @@ def make_pickup(params: PickupParams | None = None) -> Plant:
     """
     return Plant(name="pickup", params=params or PickupParams(), dynamics=dynamics, state_names=STATE_NAMES,
                  state_units=STATE_UNITS, input_names=("F_ext", "w_p", "w_b"), input_units=("N", "N", "N"),
-                 state_scale=(1e-6, 1e-6, 1e-9, 1e-6), input_scale=(1e-6, 1e-6, 1e-6))
+                 state_scale=(1e-6, 1e-6, 1e-9, 1e-6), input_scale=(1e-6, 1e-6, 1e-6), events=run_events)
+
+
+def run_events(t: NDArray[np.float64], X: NDArray[np.float64], U: NDArray[np.float64],
+               params: PickupParams) -> dict[str, float | bool | None]:
+    """The events of a recorded run (:func:`detect_events` with its default thresholds), by name.
+
+    ``X`` (n, 4) states at the times ``t``; the probe-ball contact force is the penalty reaction ``N_bp`` of
+    :func:`forces` at each state (zero for hard contact, whose impulses only :func:`step_plant` sees).
+    """
+    p = params.as_array()
+    D2 = np.array([gap(x, p) for x in X])
+    N_bp = np.array([forces(x, p)[2] for x in X])
+    ev = detect_events(t, X[:, 2], D2, N_bp, D0=params.D0)
+    return {"contact_time_s": ev.contact_time, "capture_time_s": ev.capture_time, "captured": ev.captured,
+            "loss_time_s": ev.loss_time, "damage_time_s": ev.damage_time, "peak_contact_force_N": ev.peak_contact_force}

@@ -74,7 +74,8 @@ def simulate(plant, controller, *, x0, n_steps: int, dt: float, rng: np.random.G
     -------
     Trajectory
         ``t`` (n,), signals ``x`` (n, n_states) and ``u`` (n, n_inputs), the controller's own signals,
-        ``status`` and ``message``.
+        ``status``, ``message`` and ``events``: what the plant declares (``Plant.events``), e.g. the
+        contact, capture, loss and damage times of the pick-up.
     """
     from nanoctl.control.adaptive_critic import AdaptiveCriticConfig
     from nanoctl.control.protocol import CallableController, as_controller
@@ -145,10 +146,11 @@ def simulate(plant, controller, *, x0, n_steps: int, dt: float, rng: np.random.G
     for j, (nm, un) in enumerate(zip(names, units)):
         signals[nm] = sig[:done, j]
         sunits[nm] = un
+    events = {} if getattr(plant, "events", None) is None else dict(plant.events(t, X[:done], U[:done], plant.params))
     if done < n:
-        return Trajectory(t=t, signals=signals, units=sunits, status="diverged",
+        return Trajectory(t=t, signals=signals, units=sunits, status="diverged", events=events,
                           message=f"state left |x| <= {x_bound:g} or became non-finite at step {done}")
-    return Trajectory(t=t, signals=signals, units=sunits)
+    return Trajectory(t=t, signals=signals, units=sunits, events=events)
 
 
 def _run_callable(plant, ctrl, p, x0, dt, substeps, refs, dist, dist_mode, x_bound, X, U) -> int:

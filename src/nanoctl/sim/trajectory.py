@@ -29,6 +29,7 @@ class Trajectory:
     message: str = ""
     seed: int | None = None
     config: Mapping[str, Any] = field(default_factory=dict)
+    events: Mapping[str, Any] = field(default_factory=dict)  # the plant's events of this run (Plant.events)
 
     def __post_init__(self) -> None:
         n = self.t.shape[0]
