@@ -50,7 +50,7 @@ __all__ = ["kernel", "pure", "is_kernel", "bind", "cache_is_cold", "first_run_no
 
 #: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run [s]
 #: (docs/architecture.md, "The compiled-code cache"); the notice quotes it.
-COLD_EXTRA_S = 60
+COLD_EXTRA_S = 75
 
 
 def cache_is_cold() -> bool:
