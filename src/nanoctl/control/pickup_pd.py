@@ -25,8 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.numerics.small import vec4
 
-__all__ = ["PDConfig", "PDState", "init", "step", "step_k", "errors_k", "N_SIGNALS", "SIGNALS"]
+__all__ = ["PDConfig", "PDState", "init", "step", "step_k", "errors_k", "N_SIGNALS", "SIGNALS", "signals_k"]
 
 N_SIGNALS = 4
 SIGNALS = ("r", "e", "aux1", "aux2")  # per-controller meaning in each module's docstring
@@ -56,8 +57,8 @@ def check_header(sample_time: float, Lambda: float, kv: float, R_b: float, theta
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class PDConfig:
-    """PD on the filtered error (Sec. VI, paper 1)."""
+class FilteredErrorHeader:
+    """The fields every pick-up controller on the filtered error (5.8), paper 1, shares (PD, robust, critic)."""
 
     sample_time: float = 1e-6  # [s], our choice (the paper is continuous-time)
     Lambda: float = 1e-3  # [1/s], Sec. VI, paper 1
@@ -65,6 +66,11 @@ class PDConfig:
     R_b: float = 50e-6  # [m], Sec. VI, paper 1
     theta: float = 0.0  # [rad], Sec. VI, paper 1
     m_p: float = 1e-5  # [kg], Sec. VI, paper 1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PDConfig(FilteredErrorHeader):
+    """PD on the filtered error (Sec. VI, paper 1)."""
 
     def __post_init__(self) -> None:
         check_header(self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p, "PDConfig")
@@ -83,15 +89,15 @@ class PDState:
         return np.zeros(1)
 
 
+signals_k = vec4  # the four diagnostic signals of a pick-up controller step (SIGNALS; meaning per controller)
+
+
 @kernel
 def step_k(c, s, y, D0):
     """PD step: ``v = -Lambda D_2_dot - k_v r`` (Sec. VI, paper 1). Signals ``[r, e, 0, 0]``."""
     D2, D2d, e, r = errors_k(c, y, D0)
     v = -c[1] * D2d - c[2] * r  # Sec. VI, paper 1: PD on the filtered tracking error
-    sig = np.zeros(4)
-    sig[0] = r
-    sig[1] = e
-    return s.copy(), v, sig
+    return s.copy(), v, signals_k(r, e, 0.0, 0.0)
 
 
 def init(config: PDConfig, rng: np.random.Generator | None = None) -> PDState:

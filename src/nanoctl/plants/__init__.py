@@ -1,13 +1,7 @@
-"""Plants: frozen parameter objects plus dynamics kernels ``dynamics(t, x, u, p)``.
+"""Plants: frozen parameter objects plus dynamics kernels ``dynamics(t, x, u, p)``, each with a ``Plant`` record.
 
-Public names are re-exported lazily (importing this package does not import every module):
-- ``base``: Plant
-- ``pendulum``: PendulumParams, pendulum_dynamics, make_pendulum
-- ``two_link``: TwoLinkParams, two_link_dynamics, make_two_link
-- ``pickup``: PickupParams, PickupPlant
-- ``piezo_stage``: PiezoStageParams, stage_dynamics
-- ``substrate``: Substrate
-- ``pushing``: PushingParams, make_pushing_params
+The names below are re-exported lazily, so importing this package does not import every plant module;
+``nanoctl.make_plant(name)`` builds a plant record by the name ``nanoctl list`` shows.
 """
 
 from nanoctl._lazy import lazy_exports
@@ -25,6 +19,8 @@ _EXPORTS = {
     "PiezoStageParams": "nanoctl.plants.piezo_stage",
     "stage_dynamics": "nanoctl.plants.piezo_stage",
     "Substrate": "nanoctl.plants.substrate",
+    "make_pickup": "nanoctl.plants.pickup",
+    "make_pushing": "nanoctl.plants.pushing",
     "PushingParams": "nanoctl.plants.pushing",
     "make_pushing_params": "nanoctl.plants.pushing",
 }
