@@ -11,3 +11,5 @@ papers' results (``experiments``), driven by the ``nanoctl`` command (``cli``).
 __version__ = "0.1.0"
 
 __all__ = ["__version__"]
+
+import nanoctl.envs  # noqa: E402, F401  (registers the Gymnasium ids nanoctl/...-v0)

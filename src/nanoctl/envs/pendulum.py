@@ -1,71 +1,152 @@
-"""The paper-5 pendulum swing-up task as a Gymnasium environment (``gymnasium.Env`` API).
+"""The paper-5 pendulum swing-up as a Gymnasium environment, ``nanoctl/PendulumSwingUp-v0``.
 
-Same plant, sample time, disturbance and cost as the ``pendulum`` experiment: Eq. (55), paper 5, integrated
-with RK4 under zero-order hold at ``dt = 0.05`` s, the disturbance ``U[-0.02, 0.02]`` rad/s added to omega
-after each sample, the reward ``-r(k)`` with ``r = Q theta^2 + R F^2`` (Eq. (3), paper 5, theta wrapped),
-the torque bound as the action space. Observation ``[theta (wrapped), omega]``. An episode starts at
-``theta = pi`` (hanging) and is truncated after ``max_steps``; it never terminates early.
+Everything comes from the ``pendulum`` experiment's configuration (:mod:`nanoctl.experiments.pendulum`,
+defaults Sec. V.A, paper 5): Eq. (55), paper 5 integrated by RK4 under zero-order hold at ``dt``
+(0.05 s, ``substeps`` 2), the disturbance ``d(k)`` uniform on ``[-noise_bound, noise_bound]``
+(0.02 rad/s) added to omega after each sample (drawn for the whole episode at ``reset``), the torque
+bound ``|F| <= torque_bound`` (5 N m), ``duration_s / dt`` samples (20 s: 400 steps).
 
-Unlike Gymnasium's own ``Pendulum-v1`` (which mixes clipping, cost and integration inside ``step`` and
-uses a semi-implicit Euler step), the pieces here are nanoctl's: ``pendulum_dynamics``, ``rk4_zoh`` and
-``UniformNoise``, so a policy evaluated here scores what it scores in the experiment.
+Spaces (float32)
+----------------
+- action ``a`` in ``[-1, 1]``: the torque ``F = torque_bound * a`` [N m];
+- observation ``[cos(theta), sin(theta), omega]`` [-, -, rad/s], ``theta = 0`` upright. The angle
+  enters as cosine and sine, so the start ``theta = pi`` (hanging) does not sit on the jump of a
+  wrapped angle.
+
+Reward and return
+-----------------
+``reward(k) = -r(k)``, ``r(k) = Q theta(k)^2 + R F(k)^2`` (Eq. (3), paper 5, ``theta`` wrapped to
+``[-pi, pi)``, ``F`` the applied torque, Q = R = 0.1), and at the last step also ``-Q theta_N^2``:
+an episode's return is minus the experiment's ``cost_total`` (its undiscounted cost).
+
+Episode end: ``truncated`` after ``duration_s / dt`` samples; ``terminated`` only when the state
+becomes non-finite or leaves ``|x| <= 1e6`` (the experiment's divergence bound), with reward
+``-divergence_penalty``.
+
+``info``: ``theta`` (wrapped) [rad], ``omega`` [rad/s], ``F`` [N m], ``t`` [s], ``cost`` (``r(k)``),
+``upright`` (``|theta| < success_tol_rad``), ``diverged``.
+
+``reset(seed=..., options={"x0": [theta, omega]})``: the experiment starts at ``[pi, 0]``.
+``env.unwrapped.disturbance`` is the episode's drawn ``d(k)`` (n, 1) [rad/s].
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from nanoctl.plants.pendulum import PendulumParams, pendulum_dynamics
-from nanoctl.sim.integrators import rk4_zoh
+from nanoctl.envs import _plant_step as plant
+from nanoctl.envs._common import RENDER_MODES, check_render_mode, experiment_config, figure_rgb, finite_obs
+from nanoctl.errors import ConfigError
 
 __all__ = ["PendulumSwingUpEnv"]
 
+_X_BOUND = 1e6  # the experiment's divergence bound (run_linear_trial / run_arrays default)
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
 
 class PendulumSwingUpEnv(gym.Env):
-    """Swing-up and balance of the paper-5 pendulum."""
+    """Swing-up and balance of the paper-5 pendulum (module docstring).
 
-    metadata = {"render_modes": []}
+    Parameters
+    ----------
+    config : mapping, optional
+        Dotted overrides of the ``pendulum`` experiment's configuration (``{"duration_s": 12.0}``).
+    quick : bool
+        Start from the experiment's ``QUICK`` configuration (12 s episodes).
+    render_mode : {None, "rgb_array"}
+    divergence_penalty : float
+        Reward of the step at which the state diverged.
+    """
 
-    def __init__(self, *, params: PendulumParams | None = None, dt: float = 0.05, substeps: int = 2,
-                 torque_bound: float = 5.0, noise_bound: float = 0.02, Q: float = 0.1, R: float = 0.1,
-                 max_steps: int = 400) -> None:
-        if not dt > 0 or substeps < 1 or not torque_bound > 0 or noise_bound < 0 or max_steps < 1:
-            raise ValueError("PendulumSwingUpEnv: need dt > 0, substeps >= 1, torque_bound > 0, noise_bound >= 0, "
-                             f"max_steps >= 1; got {dt}, {substeps}, {torque_bound}, {noise_bound}, {max_steps}.")
-        self.params = params or PendulumParams()
-        self._p = self.params.as_array()
-        self.dt, self.substeps, self.noise_bound, self.Q, self.R = dt, substeps, noise_bound, Q, R
-        self.max_steps = max_steps
-        self.action_space = spaces.Box(-torque_bound, torque_bound, shape=(1,), dtype=np.float64)
-        # |omega'| <= b (F_max + m g l): this bound on |omega| holds over any episode, noise included
-        pr = self.params
-        w_max = pr.input_gain * (torque_bound + pr.m * pr.g * pr.l) * max_steps * dt + noise_bound * max_steps + 1.0
-        self.observation_space = spaces.Box(np.array([-np.pi, -w_max]), np.array([np.pi, w_max]), dtype=np.float64)
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 20}
+
+    def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
+                 render_mode: str | None = None, divergence_penalty: float = 1e6) -> None:
+        cfg = experiment_config("pendulum", config, quick)
+        if not cfg.torque_bound > 0:
+            raise ConfigError("nanoctl/PendulumSwingUp-v0: `torque_bound` must be > 0 N m (the action is scaled "
+                              f"to it), got {cfg.torque_bound}.")
+        self.cfg = cfg
+        self.render_mode = check_render_mode(render_mode)
+        self.dt, self.substeps = cfg.dt, cfg.substeps
+        self.Q, self.R = cfg.state_feedback.Q, cfg.state_feedback.R
+        self.torque_bound = cfg.torque_bound
+        self.max_steps = int(round(cfg.duration_s / cfg.dt))
+        self.divergence_penalty = float(divergence_penalty)
+        self._p = plant.pendulum_params(cfg.m, cfg.l)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        # |omega'| <= b (F_max + m g l) with b = 3/(4 m l^2): a bound on |omega| over any episode, noise included
+        b = 3.0 / (4.0 * cfg.m * cfg.l**2)
+        w_max = b * (cfg.torque_bound + cfg.m * 9.8 * cfg.l) * cfg.duration_s + cfg.noise_bound * self.max_steps + 1.0
+        self.observation_space = spaces.Box(np.array([-1.0, -1.0, -w_max], dtype=np.float32),
+                                            np.array([1.0, 1.0, w_max], dtype=np.float32), dtype=np.float32)
         self._x = np.array([np.pi, 0.0])
         self._k = 0
+        self._F = 0.0
+        self.disturbance = np.zeros((self.max_steps, 1))
 
     def _obs(self) -> np.ndarray:
-        th = (self._x[0] + np.pi) % (2 * np.pi) - np.pi
-        return np.array([th, self._x[1]])
+        th, w = self._x
+        return finite_obs(np.array([np.cos(th), np.sin(th), w]), self.observation_space)
+
+    def _info(self, cost: float, diverged: bool) -> dict[str, Any]:
+        th = _wrap(self._x[0])
+        return {"theta": th, "omega": float(self._x[1]), "F": self._F, "t": self._k * self.dt, "cost": cost,
+                "upright": bool(abs(th) < self.cfg.success_tol_rad), "diverged": diverged}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Start hanging down (theta = pi, omega = 0); ``options={"x0": [theta, omega]}`` overrides."""
+        """Start at ``options["x0"]`` (default ``[pi, 0]``, hanging at rest); draw the episode's disturbance."""
         super().reset(seed=seed)
-        x0 = (options or {}).get("x0", (np.pi, 0.0))
-        self._x = np.asarray(x0, dtype=float).copy()
+        from nanoctl.sim.noise import UniformNoise
+
+        x0 = np.asarray((options or {}).get("x0", (np.pi, 0.0)), dtype=float)
+        if x0.shape != (2,) or not np.all(np.isfinite(x0)):
+            raise ConfigError(f"PendulumSwingUp reset: options['x0'] must be 2 finite numbers [rad, rad/s], got {x0}.")
+        self._x = x0.copy()
         self._k = 0
-        return self._obs(), {}
+        self._F = 0.0
+        self.disturbance = UniformNoise(bound=self.cfg.noise_bound).sample(self.np_random, self.max_steps, 1, self.dt)
+        return self._obs(), self._info(0.0, False)
 
     def step(self, action):
-        """Apply the (clipped) torque for one sample; reward ``-(Q theta^2 + R F^2)`` at the current state."""
-        F = np.clip(np.asarray(action, dtype=float).reshape(1), self.action_space.low, self.action_space.high)
-        th = self._obs()[0]
-        reward = -float(self.Q * th**2 + self.R * F[0] ** 2)  # Eq. (3), paper 5, as the experiment's r(k)
-        self._x = rk4_zoh(pendulum_dynamics, self._k * self.dt, self._x, F, self._p, self.dt, self.substeps)
-        self._x[1] += self.np_random.uniform(-self.noise_bound, self.noise_bound)  # d(k) on omega
-        self._k += 1
-        return self._obs(), reward, False, self._k >= self.max_steps, {"F": float(F[0])}
+        """Hold ``F = torque_bound * clip(a)`` for one sample; reward ``-r(k)`` (module docstring)."""
+        a = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
+        F = self.torque_bound * a
+        self._F = F
+        k = self._k
+        r = self.Q * _wrap(self._x[0]) ** 2 + self.R * F**2  # Eq. (3), paper 5, as the experiment's r(k)
+        x = plant.pendulum_step(self._x, np.array([F]), self._p, k * self.dt, self.dt, self.substeps)
+        x[1] += self.disturbance[k, 0]  # d(k) on omega, Sec. V.A, paper 5
+        self._x = x
+        self._k = k + 1
+        diverged = not (np.all(np.isfinite(x)) and np.all(np.abs(x) <= _X_BOUND))
+        truncated = self._k >= self.max_steps and not diverged
+        if truncated:
+            r += self.Q * _wrap(x[0]) ** 2  # the experiment's cost_total adds Q theta_N^2
+        reward = -self.divergence_penalty if diverged else -float(r)
+        return self._obs(), reward, diverged, truncated, self._info(float(r), diverged)
+
+    def render(self):
+        """The pendulum (rod and bob, upright up) as an RGB array, or None without ``render_mode``."""
+        if self.render_mode is None:
+            return None
+        th, F = float(self._x[0]), self._F
+        l = self.cfg.l
+
+        def draw(ax):
+            ax.plot([0, l * np.sin(th)], [0, l * np.cos(th)], "-", color="C0", lw=4)
+            ax.plot([l * np.sin(th)], [l * np.cos(th)], "o", color="C3", ms=12)
+            ax.plot([0], [0], "ko", ms=5)
+            ax.set_xlim(-1.2 * l, 1.2 * l)
+            ax.set_ylim(-1.2 * l, 1.2 * l)
+            ax.set_aspect("equal")
+            ax.set_title(f"t = {self._k * self.dt:.2f} s, F = {F:+.2f} N m", fontsize=9)
+
+        return figure_rgb(draw)
