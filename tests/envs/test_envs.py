@@ -8,11 +8,11 @@ import pytest
 
 gym = pytest.importorskip("gymnasium")
 
-from gymnasium.utils.env_checker import check_env  # noqa: E402
+from gymnasium.utils.env_checker import check_env
 
-import nanoctl  # noqa: E402, F401  (registers the ids)
-from nanoctl.envs import ENV_IDS  # noqa: E402
-from nanoctl.errors import ConfigError  # noqa: E402
+import nanoctl  # noqa: F401  (registers the ids)
+from nanoctl.envs import ENV_IDS
+from nanoctl.errors import ConfigError
 
 IDS = sorted(ENV_IDS)
 NAMES = [i.split("/")[1] for i in IDS]

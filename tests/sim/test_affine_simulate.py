@@ -20,7 +20,7 @@ def test_simulate_balances_pendulum_and_records_units():
     assert tr.status == "ok" and tr["x"].shape == (300, 2)
     th = (tr["x"][:, 0] + np.pi) % (2 * np.pi) - np.pi
     assert np.all(np.abs(th[-40:]) < 0.05)
-    assert tr.units["u"] == "N m" and tr.units["x"] == "rad/rad/s"
+    assert tr.units["u"] == ("N m",) and tr.units["x"] == ("rad", "rad/s")
     assert np.max(np.abs(tr["u"])) <= 5.0
 
 

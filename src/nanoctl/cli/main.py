@@ -74,7 +74,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from nanoctl.config import apply_overrides, load_config_file
     from nanoctl.errors import ConfigError
-    from nanoctl.experiments.registry import Progress, load, to_jsonable
+    from nanoctl.experiments.registry import Progress, load, resolve_simulate_config, to_jsonable
+    from nanoctl.sim.trajectory import provenance
 
     data = apply_overrides(load_config_file(args.config), args.set)
     name = data.pop("experiment", None)
@@ -85,9 +86,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise ConfigError(f"experiment '{name}' has no single-run simulation; use `nanoctl reproduce {name}`.")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
+    resolved = resolve_simulate_config(mod, data)  # the configuration with every default, as the run sees it
+    with provenance(config={"experiment": name, **resolved}, seed=args.seed):
+        summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
     with open(out / "summary.json", "w") as fh:
-        json.dump(to_jsonable({"experiment": name, "seed": args.seed, "version": __version__, **summary}), fh, indent=2)
+        json.dump(to_jsonable({"experiment": name, "seed": args.seed, "version": __version__, "config": resolved,
+                               **summary}), fh, indent=2)
     if not args.quiet:
         print(f"[nanoctl] {name}: {summary.get('status', 'ok')} -> {out / 'summary.json'}")
     return 0 if summary.get("status", "ok") == "ok" else 1

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from nanoctl.errors import ConfigError
 
-__all__ = ["experiment_config", "figure_rgb", "check_render_mode", "RENDER_MODES", "finite_obs"]
+__all__ = ["RENDER_MODES", "check_render_mode", "experiment_config", "figure_rgb", "finite_obs"]
 
 RENDER_MODES = ["rgb_array"]
 

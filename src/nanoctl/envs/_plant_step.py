@@ -16,8 +16,19 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["pendulum_params", "pendulum_step", "two_link_params", "two_link_step", "two_link_gravity",
-           "pickup_params", "pickup_step", "pickup_gap", "pickup_gap_rate", "pushing_step", "PUSHING_P_D"]
+__all__ = [
+    "PUSHING_P_D",
+    "pendulum_params",
+    "pendulum_step",
+    "pickup_gap",
+    "pickup_gap_rate",
+    "pickup_params",
+    "pickup_step",
+    "pushing_step",
+    "two_link_gravity",
+    "two_link_params",
+    "two_link_step",
+]
 
 
 def pendulum_params(m: float, l: float) -> np.ndarray:

@@ -32,14 +32,21 @@ becomes non-finite or leaves ``|x| <= 1e6`` (the experiment's divergence bound),
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import RENDER_MODES, check_render_mode, experiment_config, figure_rgb, finite_obs
+from nanoctl.envs._common import (
+    RENDER_MODES,
+    check_render_mode,
+    experiment_config,
+    figure_rgb,
+    finite_obs,
+)
 from nanoctl.errors import ConfigError
 
 __all__ = ["PendulumSwingUpEnv"]

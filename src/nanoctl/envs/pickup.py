@@ -34,15 +34,22 @@ capture, loss and damage times, ``captured``). ``terminated`` when the state bec
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict
-from typing import Any, Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import RENDER_MODES, check_render_mode, experiment_config, figure_rgb, finite_obs
+from nanoctl.envs._common import (
+    RENDER_MODES,
+    check_render_mode,
+    experiment_config,
+    figure_rgb,
+    finite_obs,
+)
 from nanoctl.errors import ConfigError
 
 __all__ = ["MicrospherePickupEnv"]

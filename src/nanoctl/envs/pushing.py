@@ -40,14 +40,21 @@ damage). ``terminated`` when the stage state leaves ``|x| <= sim.x_bound`` or be
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import RENDER_MODES, check_render_mode, experiment_config, figure_rgb, finite_obs
+from nanoctl.envs._common import (
+    RENDER_MODES,
+    check_render_mode,
+    experiment_config,
+    figure_rgb,
+    finite_obs,
+)
 from nanoctl.errors import ConfigError
 
 __all__ = ["AFMPushingEnv"]
@@ -111,7 +118,11 @@ class AFMPushingEnv(gym.Env):
         self._new_episode(np.random.default_rng(0), None)
 
     def _new_episode(self, rng: np.random.Generator, x0: np.ndarray | None) -> None:
-        from nanoctl.experiments.pushing_rl import drift_compensator, drift_truth, reference
+        from nanoctl.experiments.pushing_rl import (
+            drift_compensator,
+            drift_truth,
+            reference,
+        )
         from nanoctl.sim.noise import UniformNoise
 
         cfg, t = self.cfg, self.t

@@ -38,9 +38,10 @@ import numpy as np
 from nanoctl import __version__
 from nanoctl.config import apply_overrides, validate
 from nanoctl.errors import ConfigError, NanoctlError
+from nanoctl.sim.trajectory import provenance
 
 __all__ = ["EXPERIMENTS", "available", "load", "claim", "run_experiment", "to_jsonable", "Progress",
-           "resolve_config", "overrides_for"]
+           "resolve_config", "overrides_for", "resolve_simulate_config"]
 
 # name -> module; only those whose module exists are listed (see `available`).
 EXPERIMENTS: dict[str, str] = {
@@ -135,6 +136,16 @@ def resolve_config(mod: ModuleType, *, quick: bool, overrides: list[str] | tuple
     return validate(mod.Config, data)
 
 
+def resolve_simulate_config(mod: ModuleType, data: dict[str, Any]) -> dict[str, Any]:
+    """The configuration ``nanoctl simulate`` runs with: ``data`` validated by the experiment's single-run model.
+
+    That model is the module's ``SimConfig`` or ``SimulateConfig`` (its ``Config`` plus ``controller``);
+    the result holds every default, as JSON-compatible values.
+    """
+    model = getattr(mod, "SimConfig", None) or getattr(mod, "SimulateConfig", None) or mod.Config
+    return validate(model, data).model_dump(mode="json")
+
+
 def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int = 0,
                    overrides: list[str] | tuple[str, ...] = (), progress: Progress | None = None) -> dict[str, Any]:
     """Run one experiment, write ``out_root/name/summary.json`` and return the summary."""
@@ -147,7 +158,8 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
             "version": __version__, "config": cfg.model_dump(mode="json")}
     t0 = time.perf_counter()
     try:
-        summary = mod.run(cfg, out, seed=seed, progress=progress)
+        with provenance(config=meta["config"], seed=seed):  # recorded in every netCDF file the run writes
+            summary = mod.run(cfg, out, seed=seed, progress=progress)
         status, message = "ok", ""
     except NanoctlError as exc:
         summary, status, message = {}, "failed", str(exc)

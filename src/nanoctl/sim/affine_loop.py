@@ -171,7 +171,7 @@ def simulate(plant, controller, *, x0, n_steps: int, rng, disturbance=None, dist
         left ``x_bound`` or produced NaN.
     """
     from nanoctl.errors import ConfigError
-    from nanoctl.sim.trajectory import Trajectory
+    from nanoctl.sim.trajectory import Trajectory, seed_of
 
     m = controller.m
     if plant.n_inputs != m or plant.n_states != 2 * m:
@@ -193,13 +193,14 @@ def simulate(plant, controller, *, x0, n_steps: int, rng, disturbance=None, dist
     t = np.arange(n) * controller.dt
     sig = {"x": X[:n], "u": U[:n], "J_hat": J[:n], "cost_r": R[:n], "bellman_error": Ec[:n], "e_n": En[:n],
            "x_hat": Xh[:n], "norm_Wa": No[:n, 0], "norm_Wc": No[:n, 1], "norm_Wo": No[:n, 2]}
-    xu = "/".join(plant.state_units)
-    units = {"x": xu, "u": "/".join(plant.input_units), "J_hat": "1", "cost_r": "1", "bellman_error": "1",
-             "e_n": "/".join(plant.state_units[:m]), "x_hat": xu, "norm_Wa": "1", "norm_Wc": "1", "norm_Wo": "1"}
+    xu = tuple(plant.state_units)  # one unit per column
+    units = {"x": xu, "u": tuple(plant.input_units), "J_hat": "1", "cost_r": "1", "bellman_error": "1",
+             "e_n": xu[:m], "x_hat": xu, "norm_Wa": "1", "norm_Wc": "1", "norm_Wo": "1"}
+    seed = seed_of(rng)  # the user's seed of np.random.default_rng(seed), recorded in the trajectory
     if n < n_steps:
-        return Trajectory(t=t, signals=sig, units=units, status="diverged",
+        return Trajectory(t=t, signals=sig, units=units, status="diverged", seed=seed,
                           message=f"state left |x| <= {x_bound:g} or became non-finite at step {n}")
-    return Trajectory(t=t, signals=sig, units=units)
+    return Trajectory(t=t, signals=sig, units=units, seed=seed)
 
 
 def run_arrays(dyn, p, controller, observer, *, x0, n_steps: int, rng, dist, dist_mode: int = 0, substeps: int = 1,
