@@ -19,7 +19,7 @@ from nanoctl.errors import NanoctlError
 __all__ = ["main", "build_parser"]
 
 # Optional command groups contributed by other parts of the package: module -> register(subparsers)
-_COMMAND_GROUPS = ("nanoctl.cli.drift",)
+_COMMAND_GROUPS = ("nanoctl.cli.drift", "nanoctl.cli.sweep")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,143 @@
+"""Executors: run independent tasks in order-preserving parallel maps (serial, local processes, Dask cluster).
+
+One job: ``executor.map(fn, items, on_done=None) -> list`` with the results in the order of ``items``,
+whatever the order in which they finish. ``fn`` and the items must be picklable (a module-level
+function and plain data) for the process and Dask executors. Every task draws its randomness from
+its own seed, so the results do not depend on the executor, the number of workers or the scheduling.
+
+- :class:`SerialExecutor`: in this process, one after the other (the reference);
+- :class:`ProcessExecutor`: a local pool of processes (``concurrent.futures``, the ``spawn`` start
+  method: a clean interpreter per worker, safe beside numba's and BLAS's threads), all cores by default;
+- :class:`DaskExecutor`: the tasks go to an existing ``dask.distributed`` cluster
+  (``tcp://HOST:PORT`` of its scheduler), or to a ``Client`` given directly (needs the optional
+  extra ``dask``: ``pip install nanoctl[dask]``).
+
+:func:`make_executor` picks one from the command line's ``--workers`` / ``--scheduler``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
+
+from nanoctl.errors import ConfigError
+
+__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "default_workers"]
+
+
+class Executor(Protocol):
+    """Order-preserving map over independent tasks."""
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any],
+            on_done: Callable[[int, Any], None] | None = None) -> list[Any]:
+        """``[fn(item) for item in items]``; ``on_done(index, result)`` is called as each task finishes."""
+        ...
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class SerialExecutor:
+    """Run the tasks in this process, in order."""
+
+    def map(self, fn, items, on_done=None):
+        """See :class:`Executor`."""
+        out = []
+        for i, it in enumerate(items):
+            r = fn(it)
+            out.append(r)
+            if on_done is not None:
+                on_done(i, r)
+        return out
+
+
+class ProcessExecutor:
+    """A local pool of ``workers`` processes (``spawn``), created for each :meth:`map`."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        w = default_workers() if workers is None else int(workers)
+        if w < 1:
+            raise ConfigError(f"--workers must be >= 1, got {workers}.")
+        self.workers = w
+
+    def map(self, fn, items, on_done=None):
+        """See :class:`Executor`."""
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        items = list(items)
+        if not items:
+            return []
+        out: list[Any] = [None] * len(items)
+        with ProcessPoolExecutor(max_workers=min(self.workers, len(items)), mp_context=mp.get_context("spawn")) as ex:
+            futs = {ex.submit(fn, it): i for i, it in enumerate(items)}
+            for f in as_completed(futs):
+                i = futs[f]
+                out[i] = f.result()
+                if on_done is not None:
+                    on_done(i, out[i])
+        return out
+
+
+class DaskExecutor:
+    """Send the tasks to a ``dask.distributed`` cluster: its scheduler's address, or a ``Client``."""
+
+    def __init__(self, scheduler: Any) -> None:
+        try:
+            from dask.distributed import Client
+        except ImportError as exc:  # optional dependency
+            raise ConfigError("--scheduler needs dask.distributed: pip install 'nanoctl[dask]' "
+                              "(or pip install 'dask[distributed]').") from exc
+        if isinstance(scheduler, str):
+            if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ws://", "wss://")):
+                raise ConfigError(f"--scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}.")
+            self._address, self._client = scheduler, None
+        elif isinstance(scheduler, Client):
+            self._address, self._client = None, scheduler
+        else:
+            raise ConfigError(f"DaskExecutor: need a scheduler address or a dask Client, got {type(scheduler).__name__}.")
+
+    def map(self, fn, items, on_done=None):
+        """See :class:`Executor`."""
+        from dask.distributed import Client, as_completed
+
+        items = list(items)
+        if not items:
+            return []
+        client = self._client
+        own = client is None
+        if own:
+            try:
+                client = Client(self._address, timeout="30s")
+            except OSError as exc:
+                raise ConfigError(f"cannot reach the Dask scheduler at {self._address}: {exc}.") from None
+        try:
+            futs = client.map(fn, items, pure=False)
+            index = {f.key: i for i, f in enumerate(futs)}
+            out: list[Any] = [None] * len(items)
+            for f in as_completed(futs):
+                i = index[f.key]
+                out[i] = f.result()
+                if on_done is not None:
+                    on_done(i, out[i])
+            return out
+        finally:
+            if own:
+                client.close()
+
+
+def make_executor(*, workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor of ``--workers N`` (local processes; 1 = in this process) or ``--scheduler ADDRESS``."""
+    if scheduler is not None and workers is not None:
+        raise ConfigError("give either --workers or --scheduler, not both.")
+    if scheduler is not None:
+        return DaskExecutor(scheduler)
+    if workers == 1:
+        return SerialExecutor()
+    return ProcessExecutor(workers)
