@@ -115,3 +115,18 @@ def test_cli_sweep(tmp_path, capsys):
     assert _read(tmp_path / "sweep.csv")[1][:3] == ["100.0", "0", "ok"]
     assert main(["sweep", "two_link", "--grid", "x", "--out", str(tmp_path)]) == 2
     assert "--grid expects KEY=V1,V2" in capsys.readouterr().err
+
+
+def test_map_local_runs_closures_on_processes_in_order(monkeypatch):
+    import os
+
+    from nanoctl.experiments.executor import map_local
+
+    base = np.arange(5.0)
+    f = lambda i: (float(np.random.default_rng(i).normal() + base[i]), os.getpid())  # noqa: E731  a closure
+    done = []
+    res = map_local(f, range(5), workers=2, on_done=lambda i, r: done.append(i))
+    assert [r[0] for r in res] == [f(i)[0] for i in range(5)] and sorted(done) == list(range(5))
+    assert all(pid != os.getpid() for _, pid in res)  # ran in other processes
+    monkeypatch.setenv("NANOCTL_WORKERS", "1")
+    assert {pid for _, pid in map_local(f, range(3), workers=2)} == {os.getpid()}  # serial inside a sweep task

@@ -78,25 +78,16 @@ def trial_streams(seed: int, trials: int) -> list[tuple[np.random.Generator, np.
 
 def map_trials(fn: Callable[[int, np.random.Generator, np.random.Generator], Any], seed: int, trials: int, *,
                workers: int = 2, bar=None) -> list[Any]:
-    """``[fn(i, disturbance_rng, weight_rng) for each trial]`` on a thread pool, results in trial order.
+    """``[fn(i, disturbance_rng, weight_rng) for each trial]`` on local processes, results in trial order.
 
-    The compiled loops release the GIL (``nogil``), so trials run in parallel on the cores; every trial has
-    its own generators, so the results do not depend on the number of workers or their scheduling.
+    :func:`nanoctl.experiments.executor.map_local`: forked processes, ``fn`` may be a closure; every trial
+    has its own generators, so the results do not depend on the number of workers or their scheduling.
     """
-    from concurrent.futures import ThreadPoolExecutor
+    from nanoctl.experiments.executor import map_local
 
     streams = trial_streams(seed, trials)
-
-    def task(i):
-        out = fn(i, *streams[i])
-        if bar is not None:
-            bar.update(1)
-        return out
-
-    if workers <= 1 or trials <= 1:
-        return [task(i) for i in range(trials)]
-    with ThreadPoolExecutor(max_workers=workers) as ex:
-        return list(ex.map(task, range(trials)))
+    return map_local(lambda i: fn(i, *streams[i]), range(trials), workers=workers,
+                     on_done=(lambda i, r: bar.update(1)) if bar is not None else None)
 
 
 class TrialResult(dict):

@@ -8,6 +8,9 @@ its own seed, so the results do not depend on the executor, the number of worker
 - :class:`SerialExecutor`: in this process, one after the other (the reference);
 - :class:`ProcessExecutor`: a local pool of processes (``concurrent.futures``, the ``spawn`` start
   method: a clean interpreter per worker, safe beside numba's and BLAS's threads), all cores by default;
+- :func:`map_local`: the experiments' own Monte Carlo loops (trials, seeds): local processes forked
+  from this one, so the task function may be a closure (it is inherited, not pickled) and the compiled
+  kernels come along; serial inside a sweep task (``NANOCTL_WORKERS=1``) or a daemonic process;
 - :class:`DaskExecutor`: the tasks go to an existing ``dask.distributed`` cluster
   (``tcp://HOST:PORT`` of its scheduler), or to a ``Client`` given directly (needs the optional
   extra ``dask``: ``pip install nanoctl[dask]``).
@@ -23,7 +26,8 @@ from typing import Any, Protocol
 
 from nanoctl.errors import ConfigError
 
-__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "default_workers"]
+__all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "default_workers",
+           "map_local"]
 
 
 class Executor(Protocol):
@@ -141,3 +145,50 @@ def make_executor(*, workers: int | None = None, scheduler: str | None = None) -
     if workers == 1:
         return SerialExecutor()
     return ProcessExecutor(workers)
+
+
+_FORKED: tuple[Any, list[Any]] | None = None  # (fn, items) inherited by the forked workers of map_local
+
+
+def _call_forked(i: int) -> Any:
+    fn, items = _FORKED  # type: ignore[misc]
+    return fn(items[i])
+
+
+def map_local(fn: Callable[[Any], Any], items: Sequence[Any], *, workers: int | None = None,
+              on_done: Callable[[int, Any], None] | None = None) -> list[Any]:
+    """``[fn(item) for item in items]`` on up to ``workers`` local processes, results in order.
+
+    The processes are forked from this one (Linux, macOS with fork): ``fn`` and ``items`` are inherited,
+    so closures over configurations and compiled kernels work; only the results travel back (pickled).
+    Runs in this process when ``workers <= 1``, there is one item, the environment sets
+    ``NANOCTL_WORKERS=1`` (a sweep's tasks do: they are already spread over the cores), the process is
+    daemonic, or fork is not available. Every item carries its own seed, so the results do not depend
+    on the number of workers.
+    """
+    import multiprocessing as mp
+
+    global _FORKED
+    items = list(items)
+    w = default_workers() if workers is None else int(workers)
+    env_w = os.environ.get("NANOCTL_WORKERS")
+    if env_w is not None and env_w.strip().isdigit():
+        w = min(w, int(env_w))
+    w = min(w, len(items), default_workers())
+    if w <= 1 or mp.current_process().daemon or "fork" not in mp.get_all_start_methods() or _FORKED is not None:
+        return SerialExecutor().map(fn, items, on_done)
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    out: list[Any] = [None] * len(items)
+    _FORKED = (fn, items)
+    try:
+        with ProcessPoolExecutor(max_workers=w, mp_context=mp.get_context("fork")) as ex:
+            futs = {ex.submit(_call_forked, i): i for i in range(len(items))}
+            for f in as_completed(futs):
+                i = futs[f]
+                out[i] = f.result()
+                if on_done is not None:
+                    on_done(i, out[i])
+    finally:
+        _FORKED = None
+    return out

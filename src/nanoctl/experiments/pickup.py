@@ -413,12 +413,12 @@ def _stats(vals: list) -> dict[str, Any]:
 def run_controllers(cfg: Config, names, seeds) -> tuple[dict[str, dict], dict[str, Trajectory]]:
     """Run each controller over the seeds; per-controller aggregates and the first seed's trajectory."""
     out, trajs = {}, {}
+    from nanoctl.experiments.executor import map_local
+
     for name in names:
-        runs = []
-        for sd in seeds:
-            tr, m = simulate(cfg, name, seed=sd)
-            runs.append(m)
-            trajs.setdefault(name, tr)
+        res = map_local(lambda sd: simulate(cfg, name, seed=sd), seeds)  # seeds on local processes
+        runs = [m for _, m in res]
+        trajs.setdefault(name, res[0][0])
         agg = {"runs": runs}
         for key in ("cost", "capture_time_s", "peak_force_N", "force_tv_N", "force_tv_after_contact_N",
                     "contact_time_s", "final_D1_m"):

@@ -520,10 +520,12 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     cases = {n: r["summary"] for n, r in results.items()}
     spread = None
     if "nn_rough" in cases and cfg.sim.claim_seeds > 1:
-        spread = [{"seed": seed + k, **{key: run_case(cfg, "nn_rough", seed=seed + k)["summary"][key]
-                                         for key in ("convergence_time_s", "tracking_rmse_m",
-                                                     "max_tracking_error_after_settle_m")}}
-                  for k in range(cfg.sim.claim_seeds)]
+        from nanoctl.experiments.executor import map_local
+
+        spread = map_local(lambda k: {"seed": seed + k, **{key: run_case(cfg, "nn_rough", seed=seed + k)["summary"][key]
+                                                           for key in ("convergence_time_s", "tracking_rmse_m",
+                                                                       "max_tracking_error_after_settle_m")}},
+                           range(cfg.sim.claim_seeds))  # seeds on local processes
     rows = [[n, s["tracking_rmse_m"], s["convergence_time_s"], s["force_error_rmse"], s["contact_lost"],
              s["final_position_error_m"], s["particle_path_error_rmse_m"]] for n, s in cases.items()]
     return {

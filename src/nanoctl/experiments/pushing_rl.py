@@ -509,10 +509,9 @@ def monte_carlo(cfg: Config, *, seed: int, progress=None) -> dict[str, Any]:
     def one(s: int) -> tuple[dict[str, Any], dict[str, Any]]:
         return run_case(cfg, "online_rl", seed=s)["summary"], run_case(cfg, "traditional_nn", seed=s)["summary"]
 
-    from concurrent.futures import ThreadPoolExecutor
+    from nanoctl.experiments.executor import map_local
 
-    with ThreadPoolExecutor(max_workers=cfg.monte_carlo.workers) as pool:
-        pairs = list(pool.map(one, seeds))
+    pairs = map_local(one, seeds, workers=cfg.monte_carlo.workers)  # trials on local processes
     for s, (a, b) in zip(seeds, pairs):
         ok = a["cost"] is not None and b["cost"] is not None
         rows.append({"seed": s, "cost_online": a["cost"], "cost_traditional": b["cost"],

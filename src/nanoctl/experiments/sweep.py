@@ -119,15 +119,21 @@ def run_task(task: SweepTask) -> dict[str, Any]:
     """
     import os
 
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # one task per core
     from nanoctl.experiments.registry import Progress, run_experiment
 
     overrides = list(task.fixed) + [f"{k}={json.dumps(v)}" for k, v in task.values]
+    before = os.environ.get("NANOCTL_WORKERS")
+    os.environ["NANOCTL_WORKERS"] = "1"  # the experiment's own trial loops run serially inside a sweep task
     try:
         s = run_experiment(task.experiment, Path(task.out), quick=task.quick, seed=task.seed, overrides=overrides,
                            progress=Progress(quiet=True))
     except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
         return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "results": {}, "timings": {}}
+    finally:
+        if before is None:
+            os.environ.pop("NANOCTL_WORKERS", None)
+        else:
+            os.environ["NANOCTL_WORKERS"] = before
     from nanoctl.experiments.registry import to_jsonable
 
     res = flatten_numeric(to_jsonable({k: v for k, v in s.items() if k not in META_KEYS}))
