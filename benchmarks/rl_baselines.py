@@ -154,7 +154,11 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--envs", default=",".join(SETUPS))
     ap.add_argument("--scale", type=float, default=1.0, help="multiply every step budget")
+    ap.add_argument("--table", action="store_true", help="print the markdown table of the saved results and stop")
     args = ap.parse_args()
+    if args.table:
+        print(markdown_table(json.loads((ROOT / "benchmarks" / "rl_baselines.json").read_text())))
+        return
     torch.set_num_threads(1)
     out_json = ROOT / "benchmarks" / "rl_baselines.json"
     results = json.loads(out_json.read_text()) if out_json.exists() else {}
@@ -195,6 +199,25 @@ def main() -> None:
         results[key] = res
         out_json.write_text(json.dumps(results, indent=1))
     _figure(results)
+
+
+def markdown_table(results) -> str:
+    """The docs' table: per environment, RL rows (budget, wall time) and the papers' controllers."""
+    lines = ["| environment | controller | training steps | train wall [s] | cost, mean +- std (trials) | successes |",
+             "|---|---|---|---|---|---|"]
+    for k in SETUPS:
+        if k not in results:
+            continue
+        r = results[k]
+        for algo, v in r["rl"].items():
+            lines.append(f"| {k} | {algo} | {v['steps']} | {v['train_wall_s']:.0f} | "
+                         f"{v['cost']:.5g} +- {v['cost_std']:.2g} ({v['trials']}) | {v['successes']}/{v['trials']} |")
+        for nm, b in r["baselines"].items():
+            c = "-" if b["cost"] is None else f"{b['cost']:.5g}" + ("" if b.get("cost_std") is None
+                                                                    else f" +- {b['cost_std']:.2g}")
+            sc = "-" if b.get("successes") is None else f"{b['successes']}/{b['trials']}"
+            lines.append(f"| {k} | {nm} | - | - | {c} ({b['trials']}) | {sc} |")
+    return "\n".join(lines)
 
 
 def _figure(results) -> None:

@@ -64,6 +64,7 @@ def test_sweep_table_holds_grid_seed_status_and_results(serial):
     assert (out / "sweep.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_local_pool_and_one_by_one_give_the_same_table(serial, tmp_path):
     out, _ = serial
     sweep("two_link", GRID, out=tmp_path, seeds=[0, 1], quick=True, fixed=FIXED, executor=ProcessExecutor(2),
@@ -78,6 +79,7 @@ def test_local_pool_and_one_by_one_give_the_same_table(serial, tmp_path):
         assert last[head.index(k)] == (repr(v) if isinstance(v, float) else str(v))
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_table(serial, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     out, _ = serial
