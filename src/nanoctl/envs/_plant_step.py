@@ -24,6 +24,7 @@ __all__ = [
     "pickup_gap_rate",
     "pickup_params",
     "pickup_step",
+    "pushing_params_vector",
     "pushing_step",
     "two_link_gravity",
     "two_link_params",
@@ -95,6 +96,11 @@ def pickup_gap_rate(x: np.ndarray, p: np.ndarray) -> float:
     from nanoctl.plants.pickup import gap_rate
 
     return float(gap_rate(x, p))
+
+
+def pushing_params_vector(params) -> np.ndarray:
+    """The pushing plant's kernel parameter vector of a :class:`~nanoctl.plants.pushing.PushingParams`."""
+    return params.as_array()
 
 
 def pushing_step(x, P, u, q, dt, substeps, modes, sc):

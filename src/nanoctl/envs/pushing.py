@@ -97,7 +97,7 @@ class AFMPushingEnv(gym.Env):
         self.drive_range = float(drive_range)
         self.divergence_penalty = float(divergence_penalty)
         self.params, self.substrate = build_plant(cfg)
-        self._p = self.params.as_array()
+        self._p = plant.pushing_params_vector(self.params)
         sc = cfg.sim
         self.dt = sc.dt
         self.n_pre = int(round(sc.pre_s / sc.dt))
