@@ -42,3 +42,6 @@ __all__ = ["__version__", *_names]
 
 def __dir__() -> list[str]:
     return sorted(__all__)
+
+
+import nanoctl.envs  # noqa: E402, F401  (registers the Gymnasium ids nanoctl/...-v0)

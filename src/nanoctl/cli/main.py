@@ -20,7 +20,7 @@ from nanoctl.errors import ConfigError, NanoctlError
 __all__ = ["main", "build_parser"]
 
 # Optional command groups contributed by other parts of the package: module -> register(subparsers)
-_COMMAND_GROUPS = ("nanoctl.cli.drift",)
+_COMMAND_GROUPS = ("nanoctl.cli.drift", "nanoctl.cli.sweep")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -194,6 +194,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from nanoctl.cli._output import check_out_dir, make_out_dir, remove_if_new
     from nanoctl.config import apply_overrides, load_config_file, validate
     from nanoctl.experiments.registry import Progress, check_budget, clear_stale, config_notes, load, to_jsonable
+    from nanoctl.sim.trajectory import provenance
 
     data = apply_overrides(load_config_file(args.config), args.set)
     name = data.pop("experiment", None)
@@ -207,6 +208,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         check_budget(name, cfg, single=True)
     except ConfigError as exc:
         raise ConfigError(f"configuration file '{args.config}': {exc}") from None
+    resolved = cfg.model_dump(mode="json")  # the configuration with every default, as the run sees it
     out = check_out_dir(args.out)
     created = make_out_dir(out)
     clear_stale(out)
@@ -214,14 +216,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         for note in config_notes(name, cfg):
             print(f"[nanoctl] note: {note}")
     try:
-        summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
+        with provenance(config={"experiment": name, **resolved}, seed=args.seed):
+            summary = mod.simulate_one(data, out, seed=args.seed, progress=Progress(quiet=args.quiet))
     except NanoctlError:
         if not any(out.iterdir()):
             remove_if_new(created)
         raise
     with open(out / "summary.json", "w") as fh:
-        json.dump(to_jsonable({"experiment": name, "seed": args.seed, "version": __version__, **summary}), fh,
-                  indent=2, allow_nan=False)
+        json.dump(to_jsonable({"experiment": name, "seed": args.seed, "version": __version__, "config": resolved,
+                               **summary}), fh, indent=2, allow_nan=False)
     if not args.quiet:
         print(f"[nanoctl] {name}: {summary.get('status', 'ok')} -> {out / 'summary.json'}")
     return 0 if summary.get("status", "ok") == "ok" else 1

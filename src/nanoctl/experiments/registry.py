@@ -47,6 +47,7 @@ import numpy as np
 from nanoctl import __version__
 from nanoctl.config import apply_overrides, validate
 from nanoctl.errors import ConfigError, NanoctlError
+from nanoctl.sim.trajectory import provenance
 
 __all__ = ["EXPERIMENTS", "available", "load", "claim", "run_experiment", "to_jsonable", "Progress",
            "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale",
@@ -360,7 +361,8 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
     running = {"meta": meta, "out": out, "t0": t0, "advice": advice, "written": False}
     _RUNNING["run"] = running
     try:
-        summary = mod.run(cfg, out, seed=seed, progress=progress)
+        with provenance(config=meta["config"], seed=seed):  # recorded in every netCDF file the run writes
+            summary = mod.run(cfg, out, seed=seed, progress=progress)
         status, message = "ok", ""
         if _INTERRUPT["signal"] is not None:  # the run swallowed the interrupt
             raise KeyboardInterrupt
