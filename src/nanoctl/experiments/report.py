@@ -27,7 +27,8 @@ _SRC = Path(__file__).resolve().parents[1]
 _DEVIATION = re.compile(r"^#\s*Deviation:\s*(.*)")
 #: Modules of the reporting machinery: never sources of a paper's deviation.
 _NOT_SCIENCE = {"nanoctl.experiments.registry", "nanoctl.experiments.report", "nanoctl.experiments.plotting",
-                "nanoctl.config", "nanoctl.errors", "nanoctl._lazy"}
+                "nanoctl.config", "nanoctl.errors", "nanoctl._lazy",
+                "nanoctl", "nanoctl.envs", "nanoctl.experiments.executor"}  # the package root re-exports everything
 
 
 # ------------------------------------------------------------------ deviations
@@ -56,7 +57,10 @@ def _comment_deviations(path: Path) -> list[tuple[int, str]]:
 
 
 def _module_file(mod: str) -> Path | None:
-    rel = Path(*mod.split(".")[1:])
+    parts = mod.split(".")[1:]
+    if not parts:  # the package itself
+        return _SRC / "__init__.py"
+    rel = Path(*parts)
     for cand in (_SRC / rel.with_suffix(".py"), _SRC / rel / "__init__.py"):
         if cand.is_file():
             return cand
