@@ -25,7 +25,8 @@ from numpy.typing import NDArray
 from nanoctl._jit import kernel
 from nanoctl.sim.integrators import rk4_zoh
 
-__all__ = ["OptimumResult", "ilqr", "linearize_trajectory", "rollout", "zero_reference", "trajectory_cost"]
+__all__ = ["OptimumResult", "ilqr", "linearize_trajectory", "rollout", "zero_reference", "trajectory_cost", "wrap_angles",
+           "output_error"]
 
 
 @kernel
@@ -88,12 +89,24 @@ def linearize_trajectory(dyn, p, X, U, dt, substeps, uref_fn, h):
     return A, B, Jr
 
 
+def wrap_angles(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angles wrapped to ``[-pi, pi)`` (the pendulum's charged error, ``nanoctl.plants.pendulum.wrap_angle``)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def output_error(X: NDArray[np.float64], m: int, wrap: bool) -> NDArray[np.float64]:
+    """``e = `` the first m states of each row of ``X``, wrapped to ``[-pi, pi)`` when ``wrap``."""
+    E = np.array(X[:, :m], dtype=float)
+    return wrap_angles(E) if wrap else E
+
+
 def trajectory_cost(X: NDArray[np.float64], U: NDArray[np.float64], Q: float, R: float, Uref: NDArray[np.float64],
-                    Qf: float | None = None) -> float:
-    """``sum_k Q |e_k|^2 + R |u_k - u_ref,k|^2 + Qf |e_N|^2`` (e = first m states; Qf = Q by default)."""
+                    Qf: float | None = None, wrap: bool = False) -> float:
+    """``sum_k Q |e_k|^2 + R |u_k - u_ref,k|^2 + Qf |e_N|^2`` (e = first m states, wrapped when ``wrap``; Qf = Q by default)."""
     m = U.shape[1]
     Qf = Q if Qf is None else Qf
-    return float(Q * np.sum(X[:-1, :m] ** 2) + Qf * np.sum(X[-1, :m] ** 2) + R * np.sum((U - Uref[:-1]) ** 2))
+    E = output_error(X, m, wrap)
+    return float(Q * np.sum(E[:-1] ** 2) + Qf * np.sum(E[-1] ** 2) + R * np.sum((U - Uref[:-1]) ** 2))
 
 
 def _uref_along(uref_fn, p, X):
@@ -107,9 +120,12 @@ class OptimumResult:
     cost: float  # undiscounted cost, same r(k) as the closed loops
     U: NDArray[np.float64]  # (N, m)
     X: NDArray[np.float64]  # (N + 1, n)
-    iterations: int
-    converged: bool
+    iterations: int  # iterations of the best start
+    converged: bool  # the best start converged (relative decrease < tol)
     starts: int
+    start_costs: tuple[float, ...] = ()  # final cost from each start, in the order given
+    start_converged: tuple[bool, ...] = ()
+    best_start: int = 0  # index of the start that gave the best cost
 
 
 @kernel
@@ -206,19 +222,29 @@ def _backward_pass(X, U, Ur, A, B, Jr, Q, R, Qf, mu, u_max, kff, K):
     return True
 
 
-def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol, Qf):
+def _errors_as_states(X, m, wrap):
+    """``X`` with its first m columns replaced by the charged error (the backward pass reads X only there)."""
+    if not wrap:
+        return X
+    Xe = X.copy()
+    Xe[:, :m] = wrap_angles(X[:, :m])
+    return Xe
+
+
+def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol, Qf, wrap=False):
     N, m = U0.shape
     n = x0.shape[0]
     U = np.clip(U0, -u_max, u_max)
     X = rollout(dyn, p, x0, dt, substeps, U)
     Ur = _uref_along(uref_fn, p, X)
-    cost = trajectory_cost(X, U, Q, R, Ur, Qf)
+    cost = trajectory_cost(X, U, Q, R, Ur, Qf, wrap)
     mu, converged, it = 1e-6, False, 0
     kff = np.zeros((N, m))
     K = np.zeros((N, m, n))
     for it in range(1, max_iter + 1):
         A, B, Jr = linearize_trajectory(dyn, p, X, U, dt, substeps, uref_fn, 1e-6)
-        ok = _backward_pass(X, U, Ur, A, B, Jr, float(Q), float(R), float(Qf), float(mu), u_max, kff, K)
+        # wrapped error: the gradient of Q wrap(theta)^2 is 2 Q wrap(theta), its curvature 2 Q (away from +-pi)
+        ok = _backward_pass(_errors_as_states(X, m, wrap), U, Ur, A, B, Jr, float(Q), float(R), float(Qf), float(mu), u_max, kff, K)
         if not ok:
             mu = max(mu * 10, 1e-4)
             if mu > 1e10:
@@ -230,7 +256,7 @@ def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol,
             if not np.all(np.isfinite(Xn)):
                 continue
             Urn = _uref_along(uref_fn, p, Xn)
-            cn = trajectory_cost(Xn, Un, Q, R, Urn, Qf)
+            cn = trajectory_cost(Xn, Un, Q, R, Urn, Qf, wrap)
             if cn < cost:
                 accepted = True
                 break
@@ -251,18 +277,25 @@ def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol,
 
 def ilqr(dyn, p, x0, *, dt: float, substeps: int, n_steps: int, Q: float, R: float, u_max: NDArray[np.float64],
          uref_fn=zero_reference, initial_guesses: list[NDArray[np.float64]] | None = None,
-         max_iter: int = 200, tol: float = 1e-7, Qf: float | None = None) -> OptimumResult:
-    """Run iLQR from each initial control sequence and keep the lowest cost (terminal weight ``Qf``, default Q)."""
+         max_iter: int = 200, tol: float = 1e-7, Qf: float | None = None, wrap: bool = False) -> OptimumResult:
+    """Run iLQR from each initial control sequence and keep the lowest cost (terminal weight ``Qf``, default Q).
+
+    ``wrap``: the error charged is the first m states wrapped to ``[-pi, pi)`` (the pendulum angle), as
+    the closed loops are charged; otherwise the states themselves.
+    """
     Qf = Q if Qf is None else float(Qf)
     u_max = np.asarray(u_max, float)
     m = u_max.shape[0]
     x0 = np.asarray(x0, float)
     guesses = [np.asarray(g, float).reshape(n_steps, m) for g in (initial_guesses or [np.zeros((n_steps, m))])]
     bound = np.where(np.isfinite(u_max), u_max, 1e12)
-    best = None
-    for g in guesses:
-        X, U, c, it, conv = _ilqr_one(dyn, p, x0, g, dt, substeps, Q, R, bound, uref_fn, max_iter, tol, Qf)
+    best, costs, convs, ib = None, [], [], 0
+    for i, g in enumerate(guesses):
+        X, U, c, it, conv = _ilqr_one(dyn, p, x0, g, dt, substeps, Q, R, bound, uref_fn, max_iter, tol, Qf, wrap)
+        costs.append(float(c))
+        convs.append(bool(conv))
         if best is None or c < best[2]:
-            best = (X, U, c, it, conv)
+            best, ib = (X, U, c, it, conv), i
     X, U, c, it, conv = best
-    return OptimumResult(cost=c, U=U, X=X, iterations=it, converged=conv, starts=len(guesses))
+    return OptimumResult(cost=c, U=U, X=X, iterations=it, converged=conv, starts=len(guesses),
+                         start_costs=tuple(costs), start_converged=tuple(convs), best_start=ib)

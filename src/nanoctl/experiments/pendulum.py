@@ -121,6 +121,68 @@ def _metrics(res: dict, cfg: Config, n_steps: int, Q: float, R: float, gamma: fl
             "cost_total": float(np.sum(r) + Q * th[-1] ** 2), "diverged": False}
 
 
+def _lqr_K(cfg: Config) -> np.ndarray:
+    """LQR gain (python-control dlqr) on the ZOH linearisation of Eq. (55), paper 5, at upright."""
+    p = PendulumParams(m=cfg.m, l=cfg.l)
+    A = np.array([[0.0, 1.0], [p.input_gain * p.m * p.g * p.l, 0.0]])  # Eq. (55) linearised at theta = 0
+    B = np.array([[0.0], [p.input_gain]])
+    return lqr_gain(A, B, cfg.dt, np.diag([cfg.state_feedback.Q, 0.0]), np.array([[cfg.state_feedback.R]]))
+
+
+#: Energy-pumping starts of the optimum: (kick steps, pumping gain k_E [1/(J s)], energy target / m g l).
+SWING_STARTS = [(3, 0.2, 1.1), (6, 0.2, 1.0), (1, 0.5, 1.0), (1, 2.0, 1.0), (12, 0.5, 1.0)]
+
+
+def _swing_guesses(cfg: Config, n: int, bound: float) -> list[np.ndarray]:
+    """Control sequences (n, 1) of energy-pumping swing-ups, the starts of the optimum that swing back.
+
+    A kick of ``u = +bound`` for a few steps, then ``F = k_E (E_top - E) omega`` with the energy
+    ``E = 1/2 I omega^2 + m g l cos theta`` (I = 4 m l^2 / 3, Eq. (55), paper 5; dE/dt = F omega, so this
+    pumps energy towards E_top = m g l, the upright at rest; Astrom & Furuta 2000), and LQR once
+    |theta| < 0.6 rad; saturated at the bound. Noise-free, known model: starting points only.
+    """
+    from nanoctl.control.optimum import rollout
+
+    p = PendulumParams(m=cfg.m, l=cfg.l)
+    pa = p.as_array()
+    K = _lqr_K(cfg)[0]
+    inertia, mgl = 1.0 / p.input_gain, p.m * p.g * p.l
+    b = bound if bound > 0 else 5.0
+    out = []
+    for kick, ke, e_top in SWING_STARTS:
+        x = np.array([np.pi, 0.0])
+        U = np.zeros((n, 1))
+        for k in range(n):
+            th = float(_wrap(np.array([x[0]]))[0])
+            if k < kick:
+                u = b
+            elif abs(th) < 0.6 and abs(x[1]) < 3.0:
+                u = -(K[0] * th + K[1] * x[1])
+            else:
+                u = ke * (e_top * mgl - (0.5 * inertia * x[1] ** 2 + mgl * np.cos(th))) * x[1]
+            U[k, 0] = min(max(u, -b), b)
+            x = rollout(pendulum_dynamics, pa, x, cfg.dt, cfg.substeps, U[k:k + 1])[1]
+        out.append(U)
+    return out
+
+
+def optimum(cfg: Config, *, extra_guesses: list[np.ndarray] = ()) -> Any:
+    """The known-model optimum of exactly the cost charged: wrapped angle, same map, bound, horizon, noise-free.
+
+    ``sum_{k<N} Q wrap(theta_k)^2 + R F_k^2 + Q wrap(theta_N)^2`` from theta = pi by iLQR
+    (:func:`nanoctl.control.optimum.ilqr` with ``wrap=True``) from zero, the energy-pumping swing-ups of
+    :func:`_swing_guesses` and any ``extra_guesses`` (closed-loop control sequences); the best is kept.
+    Checked against CasADi/IPOPT on the same discretisation (``tests/control/test_optimum_nlp.py``).
+    """
+    p = PendulumParams(m=cfg.m, l=cfg.l)
+    n = int(round(cfg.duration_s / cfg.dt))
+    guesses = [np.zeros((n, 1))] + _swing_guesses(cfg, n, cfg.torque_bound)
+    guesses += [np.asarray(g, float).reshape(n, 1) for g in extra_guesses if np.asarray(g).shape[0] == n]
+    return ilqr(pendulum_dynamics, p.as_array(), np.array([np.pi, 0.0]), dt=cfg.dt, substeps=cfg.substeps, n_steps=n,
+                Q=cfg.state_feedback.Q, R=cfg.state_feedback.R, u_max=_bound(cfg.torque_bound),
+                initial_guesses=guesses, max_iter=cfg.optimum_max_iter, wrap=True)
+
+
 def _run_controller(name: str, cfg: Config, *, trials: int, seed: int, torque_bound: float, keep: int = 1,
                     progress=None) -> tuple[list[dict], list[dict]]:
     p = PendulumParams(m=cfg.m, l=cfg.l)
@@ -130,9 +192,7 @@ def _run_controller(name: str, cfg: Config, *, trials: int, seed: int, torque_bo
     u_max = _bound(torque_bound)
     Q, R, gamma = cfg.state_feedback.Q, cfg.state_feedback.R, cfg.state_feedback.gamma
     if name == "lqr":
-        A = np.array([[0.0, 1.0], [p.input_gain * p.m * p.g * p.l, 0.0]])  # Eq. (55) linearised at theta = 0
-        B = np.array([[0.0], [p.input_gain]])
-        K = lqr_gain(A, B, cfg.dt, np.diag([Q, 0.0]), np.array([[R]]))
+        K = _lqr_K(cfg)
     bar = progress.bar(trials, f"{NAME}:{name}") if progress else None
 
     def one(i, drng, wrng):
@@ -227,9 +287,10 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     t_opt = np.arange(opt.X.shape[0]) * cfg.dt
     # The swing-up is mirror-symmetric: show the optimum on the side the learning controller took.
     sf_th = _wrap(kept["state_feedback"]["X"][:, 0])
-    sgn = -1.0 if (np.sign(sf_th[len(sf_th) // 10]) != np.sign(opt.X[len(opt.X) // 10, 0])) else 1.0
+    opt_th = _wrap(opt.X[:, 0])
+    sgn = -1.0 if (np.sign(sf_th[len(sf_th) // 10]) != np.sign(opt_th[len(opt_th) // 10])) else 1.0
     lab = "optimum (iLQR, known model)" + (", mirrored" if sgn < 0 else "")
-    ax[0, 0].plot(t_opt, sgn * opt.X[:, 0], "k-", label=lab)
+    ax[0, 0].plot(t_opt, sgn * opt_th, "k-", label=lab)
     ax[1, 0].plot(t_opt[:-1], sgn * opt.U[:, 0], "k-", label=lab)
     for name in ("state_feedback", "output_feedback", "lqr"):
         r = kept[name]
@@ -271,22 +332,21 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                                   progress=progress)
         rows[name] = _row(name, met)
         kept[name] = kp[0]
-    # The known-model optimum of the same undiscounted cost (noise-free), warm-started twice.
+    # The known-model optimum of exactly the cost charged (wrapped angle, noise-free), from several starts.
     p = PendulumParams(m=cfg.m, l=cfg.l)
     n = int(round(cfg.duration_s / cfg.dt))
     Q, R, gamma = cfg.state_feedback.Q, cfg.state_feedback.R, cfg.state_feedback.gamma
     progress.log(f"[{NAME}] iLQR optimum over {n} steps ...")
-    opt = ilqr(pendulum_dynamics, p.as_array(), np.array([np.pi, 0.0]), dt=cfg.dt, substeps=cfg.substeps, n_steps=n,
-               Q=Q, R=R, u_max=_bound(cfg.torque_bound),
-               initial_guesses=[np.zeros((n, 1))] + [kept[k]["U"].reshape(n, 1) for k in ("state_feedback", "lqr")
-                                                     if kept[k]["U"].shape[0] == n],
-               max_iter=cfg.optimum_max_iter)
-    r_opt = Q * opt.X[:-1, 0] ** 2 + R * opt.U[:, 0] ** 2
+    opt = optimum(cfg, extra_guesses=[kept[k]["U"] for k in names if kept[k]["U"].shape[0] == n])
+    r_opt = Q * _wrap(opt.X[:-1, 0]) ** 2 + R * opt.U[:, 0] ** 2
     rows["optimum"] = {"trials": 1, "successes": None, "diverged": 0, "cost": discounted_cost(r_opt, gamma),
                        "cost_worst": None, "cost_total": opt.cost, "cost_total_std": None,
-                       "settle_time_s_mean": None, "iterations": opt.iterations, "converged": opt.converged}
+                       "settle_time_s_mean": None, "iterations": opt.iterations, "converged": opt.converged,
+                       "starts": opt.starts, "best_start": opt.best_start, "start_costs": list(opt.start_costs)}
     for name, row in rows.items():
-        row["cost_ratio_to_optimum"] = (row["cost_total"] / opt.cost) if row["cost_total"] is not None else None
+        # an unconverged optimum feeds no ratio (and so no verdict)
+        row["cost_ratio_to_optimum"] = ((row["cost_total"] / opt.cost) if row["cost_total"] is not None
+                                        and opt.converged else None)
     # Torque-bound sweep
     sweep: dict[float, dict[str, int]] = {}
     for b in cfg.torque_sweep:
