@@ -47,3 +47,23 @@ def test_pendulum_experiment_100_trials(benchmark, tmp_path):
         s = benchmark.pedantic(run_experiment, args=("pendulum", tmp_path),
                                kwargs={"quick": False, "seed": 0, "progress": Progress(quiet=True)}, rounds=1, iterations=1)
     assert s["status"] == "ok"
+
+
+def _mlc_trial(n_steps, output_feedback):
+    from nanoctl.control import model_learning_critic as mlc
+
+    drng, _ = trial_streams(0, 1)[0]
+    dist = UniformNoise(bound=0.02).sample(drng, n_steps, 1, 0.05)[:, 0]
+    return mlc.run_trial(pendulum_dynamics, P, mlc.ModelLearningCriticConfig(), x0=np.array([np.pi, 0.0]),
+                         n_steps=n_steps, dist=dist, substeps=2, output_feedback=output_feedback)
+
+
+@pytest.mark.benchmark(group="pendulum-model-learning-critic")
+@pytest.mark.parametrize("n_steps", [20, 400], ids=["first_second", "whole_trial"])
+@pytest.mark.parametrize("output_feedback", [False, True], ids=["state", "output"])
+def test_model_learning_critic_trial(benchmark, n_steps, output_feedback):
+    """Per-step time = mean / n_steps; the first second holds the most Bellman sweeps per sample."""
+    _mlc_trial(5, output_feedback)  # compile outside the timing
+    res = benchmark.pedantic(_mlc_trial, args=(n_steps, output_feedback), rounds=3, iterations=1)
+    benchmark.extra_info["steps"] = n_steps
+    assert res["n_done"] == n_steps

@@ -20,8 +20,8 @@ def test_pendulum_summary_fields(pendulum_summary):
     out, s = pendulum_summary
     assert s["status"] == "ok", s["message"]
     c = s["controllers"]
-    assert set(c) >= {"state_feedback", "output_feedback", "state_feedback_as_printed", "output_feedback_as_printed",
-                      "zero_control", "lqr", "optimum"}
+    assert set(c) >= {"state_feedback", "output_feedback", "state_feedback_tracking", "output_feedback_tracking",
+                      "state_feedback_as_printed", "output_feedback_as_printed", "zero_control", "lqr", "optimum"}
     assert c["state_feedback"]["trials"] == 4 and c["state_feedback"]["successes"] == 4
     assert c["state_feedback_as_printed"]["successes"] == 0
     # the optimum is the yardstick: no closed loop beats it by more than the noise could explain
@@ -30,10 +30,17 @@ def test_pendulum_summary_fields(pendulum_summary):
     # zero control's discounted cost is below the working controller's: the discount hides quality
     assert c["zero_control"]["cost"] < c["state_feedback"]["cost"]
     assert all({"claim", "paper", "ours", "holds", "explanation"} <= set(k) for k in s["claims"])
+    # the optimum of the charged cost, converged (its value is checked against IPOPT in tests/control)
+    assert c["optimum"]["converged"] and c["optimum"]["cost_total"] == pytest.approx(58.6886, rel=1e-4)
+    # the working design is near optimal for both feedback designs, and its critic matters
+    assert c["state_feedback"]["cost_ratio_to_optimum"] < 1.15 and c["output_feedback"]["cost_ratio_to_optimum"] < 1.15
     ab = s["ablation"]
     assert ab["working"]["successes"] == 3  # QUICK: sweep_trials = 3
-    assert ab["mapping as printed (x2 = theta + T omega)"]["successes"] == 0
-    assert ab["J-bar weight 1 (as printed)"]["cost_total"] > 3 * ab["working"]["cost_total"]
+    assert ab["critic_off"]["cost_total"] >= 1.05 * ab["working"]["cost_total"]
+    abt = s["ablation_tracking"]
+    assert abt["mapping as printed (x2 = theta + T omega)"]["successes"] == 0
+    assert abt["J-bar weight 1 (as printed)"]["cost_total"] > 3 * abt["working"]["cost_total"]
+    assert set(s["timing"]["state_feedback"]) >= {"step_time_ms_mean", "step_time_ms_first_s"}
     on_disk = json.loads((out / "pendulum" / "summary.json").read_text())
     assert on_disk["seed"] == 0 and on_disk["config"]["trials"] == 4 and on_disk["version"]
     assert (out / "pendulum" / "fig3_state_feedback.png").stat().st_size > 10_000

@@ -101,12 +101,15 @@ def output_error(X: NDArray[np.float64], m: int, wrap: bool) -> NDArray[np.float
 
 
 def trajectory_cost(X: NDArray[np.float64], U: NDArray[np.float64], Q: float, R: float, Uref: NDArray[np.float64],
-                    Qf: float | None = None, wrap: bool = False) -> float:
-    """``sum_k Q |e_k|^2 + R |u_k - u_ref,k|^2 + Qf |e_N|^2`` (e = first m states, wrapped when ``wrap``; Qf = Q by default)."""
+                    Qf: float | None = None, wrap: bool = False, q_weights: NDArray[np.float64] | None = None) -> float:
+    """``sum_k Q w_k |e_k|^2 + R |u_k - u_ref,k|^2 + Qf w_N |e_N|^2`` (e = first m states, wrapped when ``wrap``;
+    Qf = Q by default; the step weights ``w`` (N + 1,) are 1 by default)."""
     m = U.shape[1]
     Qf = Q if Qf is None else Qf
     E = output_error(X, m, wrap)
-    return float(Q * np.sum(E[:-1] ** 2) + Qf * np.sum(E[-1] ** 2) + R * np.sum((U - Uref[:-1]) ** 2))
+    w = np.ones(X.shape[0]) if q_weights is None else np.asarray(q_weights, float)
+    return float(Q * np.sum(w[:-1, None] * E[:-1] ** 2) + Qf * w[-1] * np.sum(E[-1] ** 2)
+                 + R * np.sum((U - Uref[:-1]) ** 2))
 
 
 def _uref_along(uref_fn, p, X):
@@ -167,7 +170,7 @@ def _cholesky(M, L):
 
 
 @kernel
-def _backward_pass(X, U, Ur, A, B, Jr, Q, R, Qf, mu, u_max, kff, K):
+def _backward_pass(X, U, Ur, A, B, Jr, Qv, R, mu, u_max, kff, K):
     """Riccati-like backward pass of iLQR (Tassa, Mansard & Todorov 2014, Sec. II-III) into ``kff``, ``K``.
 
     Quadratic model of the stage cost (Gauss-Newton in u_ref): ``l = Q |E x|^2 + R |u - u_ref(x)|^2`` with
@@ -180,8 +183,8 @@ def _backward_pass(X, U, Ur, A, B, Jr, Q, R, Qf, mu, u_max, kff, K):
     Vx = np.zeros(n)
     Vxx = np.zeros((n, n))
     for i in range(m):
-        Vx[i] = 2 * Qf * X[N, i]
-        Vxx[i, i] = 2 * Qf
+        Vx[i] = 2 * Qv[N] * X[N, i]
+        Vxx[i, i] = 2 * Qv[N]
     L = np.zeros((m, m))
     for k in range(N - 1, -1, -1):
         Ak = A[k]
@@ -189,6 +192,7 @@ def _backward_pass(X, U, Ur, A, B, Jr, Q, R, Qf, mu, u_max, kff, K):
         Jk = Jr[k]
         du = U[k] - Ur[k]
         lx = np.zeros(n)
+        Q = Qv[k]
         for i in range(m):
             lx[i] = 2 * Q * X[k, i]
         lx -= 2 * R * (Jk.T @ du)
@@ -231,20 +235,23 @@ def _errors_as_states(X, m, wrap):
     return Xe
 
 
-def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol, Qf, wrap=False):
+def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol, Qf, wrap=False, q_weights=None):
     N, m = U0.shape
     n = x0.shape[0]
     U = np.clip(U0, -u_max, u_max)
     X = rollout(dyn, p, x0, dt, substeps, U)
     Ur = _uref_along(uref_fn, p, X)
-    cost = trajectory_cost(X, U, Q, R, Ur, Qf, wrap)
+    w = np.ones(N + 1) if q_weights is None else np.asarray(q_weights, float)
+    Qv = Q * w
+    Qv[N] = Qf * w[N]
+    cost = trajectory_cost(X, U, Q, R, Ur, Qf, wrap, w)
     mu, converged, it = 1e-6, False, 0
     kff = np.zeros((N, m))
     K = np.zeros((N, m, n))
     for it in range(1, max_iter + 1):
         A, B, Jr = linearize_trajectory(dyn, p, X, U, dt, substeps, uref_fn, 1e-6)
         # wrapped error: the gradient of Q wrap(theta)^2 is 2 Q wrap(theta), its curvature 2 Q (away from +-pi)
-        ok = _backward_pass(_errors_as_states(X, m, wrap), U, Ur, A, B, Jr, float(Q), float(R), float(Qf), float(mu), u_max, kff, K)
+        ok = _backward_pass(_errors_as_states(X, m, wrap), U, Ur, A, B, Jr, Qv, float(R), float(mu), u_max, kff, K)
         if not ok:
             mu = max(mu * 10, 1e-4)
             if mu > 1e10:
@@ -256,7 +263,7 @@ def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol,
             if not np.all(np.isfinite(Xn)):
                 continue
             Urn = _uref_along(uref_fn, p, Xn)
-            cn = trajectory_cost(Xn, Un, Q, R, Urn, Qf, wrap)
+            cn = trajectory_cost(Xn, Un, Q, R, Urn, Qf, wrap, w)
             if cn < cost:
                 accepted = True
                 break
@@ -277,11 +284,14 @@ def _ilqr_one(dyn, p, x0, U0, dt, substeps, Q, R, u_max, uref_fn, max_iter, tol,
 
 def ilqr(dyn, p, x0, *, dt: float, substeps: int, n_steps: int, Q: float, R: float, u_max: NDArray[np.float64],
          uref_fn=zero_reference, initial_guesses: list[NDArray[np.float64]] | None = None,
-         max_iter: int = 200, tol: float = 1e-7, Qf: float | None = None, wrap: bool = False) -> OptimumResult:
+         max_iter: int = 200, tol: float = 1e-7, Qf: float | None = None, wrap: bool = False,
+         q_weights: NDArray[np.float64] | None = None) -> OptimumResult:
     """Run iLQR from each initial control sequence and keep the lowest cost (terminal weight ``Qf``, default Q).
 
     ``wrap``: the error charged is the first m states wrapped to ``[-pi, pi)`` (the pendulum angle), as
-    the closed loops are charged; otherwise the states themselves.
+    the closed loops are charged; otherwise the states themselves. ``q_weights`` (N + 1,): a factor on the
+    error weight of each step (a heavy one after a time makes the optimum hold the error near zero from then
+    on: the penalty form of a settling constraint); ``cost`` is then that weighted cost.
     """
     Qf = Q if Qf is None else float(Qf)
     u_max = np.asarray(u_max, float)
@@ -291,7 +301,8 @@ def ilqr(dyn, p, x0, *, dt: float, substeps: int, n_steps: int, Q: float, R: flo
     bound = np.where(np.isfinite(u_max), u_max, 1e12)
     best, costs, convs, ib = None, [], [], 0
     for i, g in enumerate(guesses):
-        X, U, c, it, conv = _ilqr_one(dyn, p, x0, g, dt, substeps, Q, R, bound, uref_fn, max_iter, tol, Qf, wrap)
+        X, U, c, it, conv = _ilqr_one(dyn, p, x0, g, dt, substeps, Q, R, bound, uref_fn, max_iter, tol, Qf, wrap,
+                                      q_weights)
         costs.append(float(c))
         convs.append(bool(conv))
         if best is None or c < best[2]:

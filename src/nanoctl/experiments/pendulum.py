@@ -32,6 +32,7 @@ from pydantic import Field
 
 from nanoctl.config import StrictModel, validate
 from nanoctl.control.gain_check import check_theorem1, check_theorem2, input_gain_range
+from nanoctl.control import model_learning_critic as mlc
 from nanoctl.control.linear import lqr_gain
 from nanoctl.control.optimum import ilqr
 from nanoctl.experiments._paper5 import (CriticSettings, ObserverSettings, map_trials, run_critic_trial,
@@ -47,8 +48,10 @@ TITLE = "Pendulum swing-up and balance with the online adaptive critic"
 PAPER = "paper 5"
 PLANTS = {"pendulum": "Eq. (55), paper 5: d omega/dt = 3/(4 m l^2)(F + m g l sin theta)"}
 CONTROLLERS = {
-    "state_feedback": "adaptive critic, working variant (filtered error, residual-gradient critic, anti-windup)",
-    "output_feedback": "adaptive critic on the residual NN observer (working variant)",
+    "state_feedback": "online model-learning adaptive critic (ours): RLS model, Bellman-swept critic, greedy action",
+    "output_feedback": "the same on the angle only (learned-model predictor, angle correction)",
+    "state_feedback_tracking": "previous working variant of paper 5's critic (filtered error, residual gradient)",
+    "output_feedback_tracking": "previous working variant on the residual NN observer",
     "state_feedback_as_printed": "Eq. (9), (15), (16), (24), (28), paper 5, exactly as printed",
     "output_feedback_as_printed": "Eq. (36), (45)-(48), (52), paper 5, exactly as printed",
     "lqr": "LQR (python-control dlqr) on the ZOH linearisation at upright, saturated",
@@ -61,6 +64,26 @@ CONTROLLERS = {
 #: filtered mapping; alpha_a |phi_a|^2 <= 10 sits inside it.
 WORKING = dict(mapping="filtered", lam=0.5, alpha_a=1.0, critic_rule="residual_gradient", jbar_weight=0.01,
                anti_windup=True)
+
+
+class ModelLearningSettings(StrictModel):
+    """The model-learning critic (``nanoctl.control.model_learning_critic``; Q, R from ``state_feedback``)."""
+
+    gamma: float = Field(1.0, gt=0, le=1)
+    n_theta: int = Field(60, ge=4, le=1000)
+    n_omega: int = Field(41, ge=3, le=1000)
+    omega_max: float = Field(8.0, gt=0)  # [rad/s]
+    n_u_sweep: int = Field(7, ge=3, le=1001)
+    n_u_act: int = Field(41, ge=3, le=10001)
+    max_sweeps: int = Field(4, ge=0, le=10000)
+    eval_sweeps: int = Field(8, ge=0, le=10000)
+    sweep_tol: float = Field(3e-2, gt=0)
+    model_tol: float = Field(3e-3, ge=0)
+    input_gain_guess: float = Field(0.5, gt=0)  # [rad/s^2 per N m], true 3/(4 m l^2) = 1
+    rls_p0: float = Field(100.0, gt=0)
+    observer_gain: float = Field(0.6, gt=0, le=2)
+    search_range: float = Field(20.0, gt=0)  # [N m], the action's range when there is no torque bound
+    critic_on: bool = True
 
 
 class Config(StrictModel):
@@ -78,7 +101,8 @@ class Config(StrictModel):
     sweep_trials: int = Field(20, ge=1)
     success_tol_rad: float = Field(0.05, gt=0)
     hold_s: float = Field(2.0, ge=0)
-    state_feedback: CriticSettings = CriticSettings(**WORKING)
+    model_learning: ModelLearningSettings = ModelLearningSettings()
+    state_feedback: CriticSettings = CriticSettings(**WORKING)  # the previous working variant (tracking critic)
     state_feedback_as_printed: CriticSettings = CriticSettings(bounded=False)
     observer: ObserverSettings = ObserverSettings(kind="residual", alpha_o=0.01)
     observer_as_printed: ObserverSettings = ObserverSettings()
@@ -96,6 +120,17 @@ ABLATION = [
     ("alpha_a = 0.1 (Table 1)", {"alpha_a": 0.1}),
     ("mapping as printed (x2 = theta + T omega)", {"mapping": "as_printed"}),
 ]
+
+#: The working design with one piece removed (summary["ablation"]).
+ABLATION_MODEL_LEARNING = [
+    ("working", {}),
+    ("critic_off", {"critic_on": False}),  # action = argmin R u^2 + Q theta(k+1)^2: the critic's cost-to-go removed
+]
+
+#: 'Near optimal' threshold of the claims (ours): cost_total within this factor of the optimum.
+NEAR_OPTIMAL_RATIO = 1.10
+#: 'The observer estimates the state' threshold (ours): RMS velocity error below this fraction of the peak velocity.
+OBSERVER_TOL = 0.05
 
 QUICK = {"trials": 6, "sweep_trials": 3, "duration_s": 12.0, "optimum_max_iter": 150, "torque_sweep": [2.0, 5.0, 0.0]}
 
@@ -183,6 +218,28 @@ def optimum(cfg: Config, *, extra_guesses: list[np.ndarray] = ()) -> Any:
                 initial_guesses=guesses, max_iter=cfg.optimum_max_iter, wrap=True)
 
 
+# ---- the model-learning critic's closed loop (its own compiled kernel, outside nanoctl.sim) ---------------
+def model_learning_config(cfg: Config, torque_bound: float) -> mlc.ModelLearningCriticConfig:
+    """The controller's configuration: what it knows is T, the bound (or the search range) and Q, R."""
+    s = cfg.model_learning
+    return mlc.ModelLearningCriticConfig(
+        dt=cfg.dt, u_max=torque_bound if torque_bound > 0 else s.search_range, Q=cfg.state_feedback.Q,
+        R=cfg.state_feedback.R, gamma=s.gamma, n_theta=s.n_theta, n_omega=s.n_omega, omega_max=s.omega_max,
+        n_u_sweep=s.n_u_sweep, n_u_act=s.n_u_act, max_sweeps=s.max_sweeps, eval_sweeps=s.eval_sweeps,
+        sweep_tol=s.sweep_tol, model_tol=s.model_tol, input_gain_guess=s.input_gain_guess, rls_p0=s.rls_p0,
+        observer_gain=s.observer_gain, critic_on=s.critic_on)
+
+
+def _run_model_learning_trial(cfg: Config, dist: np.ndarray, n: int, torque_bound: float, *,
+                              output_feedback: bool) -> dict:
+    """One trial of :mod:`nanoctl.control.model_learning_critic` from theta = pi on the same plant and noise."""
+    p = PendulumParams(m=cfg.m, l=cfg.l)
+    return mlc.run_trial(pendulum_dynamics, p.as_array(), model_learning_config(cfg, torque_bound),
+                         x0=np.array([np.pi, 0.0]), n_steps=n, dist=np.asarray(dist)[:, 0], substeps=cfg.substeps,
+                         output_feedback=output_feedback)
+# ------------------------------------------------------------------------------------------------------------
+
+
 def _run_controller(name: str, cfg: Config, *, trials: int, seed: int, torque_bound: float, keep: int = 1,
                     progress=None) -> tuple[list[dict], list[dict]]:
     p = PendulumParams(m=cfg.m, l=cfg.l)
@@ -203,8 +260,10 @@ def _run_controller(name: str, cfg: Config, *, trials: int, seed: int, torque_bo
             res = run_linear_trial(K=np.zeros((1, 2)), wrap=True, **common)
         elif name == "lqr":
             res = run_linear_trial(K=K, wrap=True, **common)
+        elif name in ("state_feedback", "output_feedback"):
+            res = _run_model_learning_trial(cfg, dist, n, torque_bound, output_feedback=name == "output_feedback")
         else:
-            printed = name.endswith("as_printed")
+            printed = name.endswith("as_printed")  # else the previous working variant, "*_tracking"
             crit = cfg.state_feedback_as_printed if printed else cfg.state_feedback
             obs = None
             if name.startswith("output_feedback"):
@@ -251,7 +310,7 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     for key, fname, title in [("state_feedback", "fig3_state_feedback.png", "state feedback"),
                               ("output_feedback", "fig4_output_feedback.png", "output feedback")]:
         fig, ax = new_figure(2, 1)
-        for name, style in [(key, "-"), (f"{key}_as_printed", "--")]:
+        for name, style in [(key, "-"), (f"{key}_tracking", "-."), (f"{key}_as_printed", "--")]:
             r = kept[name]
             ax[0, 0].plot(r["t"], _wrap(r["X"][:, 0]), style, label=name)
             ax[1, 0].plot(r["t"], r["X"][:, 1], style, label=name)
@@ -267,9 +326,9 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
         ax[1, 0].legend(fontsize=7)
         save_figure(fig, out / fname)
         figs.append({"file": fname, "caption": f"Paper 5 Fig. {3 if key == 'state_feedback' else 4} analogue: {title}, "
-                     "theta and omega against time, working controller and the scheme as printed."})
+                     "theta and omega against time: working design, previous variant (dash-dot) and the scheme as printed (dashed)."})
     fig, ax = new_figure(3, 1)
-    for name in ("state_feedback", "state_feedback_as_printed"):
+    for name in ("state_feedback_tracking", "state_feedback_as_printed"):
         r = kept[name]
         ax[0, 0].plot(r["t"][:-1], r["J"], label=name)
         ax[1, 0].semilogy(r["t"][:-1], np.maximum(r["norms"][:, 0], 1e-12), label=name)
@@ -292,7 +351,7 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     lab = "optimum (iLQR, known model)" + (", mirrored" if sgn < 0 else "")
     ax[0, 0].plot(t_opt, sgn * opt_th, "k-", label=lab)
     ax[1, 0].plot(t_opt[:-1], sgn * opt.U[:, 0], "k-", label=lab)
-    for name in ("state_feedback", "output_feedback", "lqr"):
+    for name in ("state_feedback", "output_feedback", "state_feedback_tracking", "lqr"):
         r = kept[name]
         ax[0, 0].plot(r["t"], _wrap(r["X"][:, 0]), label=name)
         ax[1, 0].plot(r["t"][:-1], r["U"][:, 0], label=name)
@@ -322,14 +381,46 @@ def _figures(out: Path, kept: dict[str, dict], opt, cfg: Config, sweep: dict) ->
     return figs
 
 
+def _conditions_text(conds: list[dict]) -> str:
+    """'(34) l1 = 0.8 not in (-0.577, 0.577)'-style list of the conditions that fail, from their numbers."""
+    bad = [f"{c['equation']}: {c['condition']} = {c['value']:.3g} not in ({c['lower']:.3g}, {c['upper']:.3g})"
+           for c in conds if not c["holds"]]
+    return "; ".join(bad) if bad else "all hold"
+
+
+def _failures_text(row: dict) -> str:
+    """How the failed trials of a row failed, from its counts."""
+    fails = row["trials"] - row["successes"]
+    if fails == 0:
+        return "no trial failed"
+    div = row["diverged"]
+    return (f"{fails} failed: {div} diverged, {fails - div} did not stay within the success band to the end "
+            "of the run")
+
+
+def _velocity_error(res: dict, dt: float, skip_s: float = 1.0) -> tuple[float | None, float | None]:
+    """RMS of the velocity estimate's error after ``skip_s`` and that RMS relative to the peak |velocity|."""
+    if "Xhat" not in res or res["diverged"]:
+        return None, None
+    n = res["U"].shape[0]
+    k0 = min(int(round(skip_s / dt)), n - 1)
+    err = res["Xhat"][k0:n, 1] - res["X"][k0:n, 1]
+    rms = float(np.sqrt(np.mean(err**2)))
+    return rms, rms / max(float(np.max(np.abs(res["X"][:n, 1]))), 1e-12)
+
+
 def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     """Run every controller on the same trials; write data, figures; return the summary."""
-    names = ["state_feedback", "output_feedback", "state_feedback_as_printed", "output_feedback_as_printed",
-             "lqr", "zero_control"]
-    rows, kept = {}, {}
+    import time
+
+    names = ["state_feedback", "output_feedback", "state_feedback_tracking", "output_feedback_tracking",
+             "state_feedback_as_printed", "output_feedback_as_printed", "lqr", "zero_control"]
+    rows, kept, walls = {}, {}, {}
     for name in names:
+        t0 = time.perf_counter()
         met, kp = _run_controller(name, cfg, trials=cfg.trials, seed=seed, torque_bound=cfg.torque_bound,
                                   progress=progress)
+        walls[name] = time.perf_counter() - t0
         rows[name] = _row(name, met)
         kept[name] = kp[0]
     # The known-model optimum of exactly the cost charged (wrapped angle, noise-free), from several starts.
@@ -337,7 +428,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     n = int(round(cfg.duration_s / cfg.dt))
     Q, R, gamma = cfg.state_feedback.Q, cfg.state_feedback.R, cfg.state_feedback.gamma
     progress.log(f"[{NAME}] iLQR optimum over {n} steps ...")
-    opt = optimum(cfg, extra_guesses=[kept[k]["U"] for k in names if kept[k]["U"].shape[0] == n])
+    opt = optimum(cfg, extra_guesses=[kept[k]["U"] for k in ("state_feedback", "lqr") if kept[k]["U"].shape[0] == n])
     r_opt = Q * _wrap(opt.X[:-1, 0]) ** 2 + R * opt.U[:, 0] ** 2
     rows["optimum"] = {"trials": 1, "successes": None, "diverged": 0, "cost": discounted_cost(r_opt, gamma),
                        "cost_worst": None, "cost_total": opt.cost, "cost_total_std": None,
@@ -347,41 +438,80 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
         # an unconverged optimum feeds no ratio (and so no verdict)
         row["cost_ratio_to_optimum"] = ((row["cost_total"] / opt.cost) if row["cost_total"] is not None
                                         and opt.converged else None)
+    # Compute time of the model-learning critic: one trial alone (no other thread), per sample.
+    dist0 = UniformNoise(bound=cfg.noise_bound).sample(np.random.default_rng(seed), n, 1, cfg.dt)
+    timing = {}
+    for name in ("state_feedback", "output_feedback"):
+        t0 = time.perf_counter()
+        r0 = _run_model_learning_trial(cfg, dist0, n, cfg.torque_bound, output_feedback=name == "output_feedback")
+        el = time.perf_counter() - t0
+        n_first = min(20, n)
+        t0 = time.perf_counter()
+        _run_model_learning_trial(cfg, dist0[:n_first], n_first, cfg.torque_bound,
+                                  output_feedback=name == "output_feedback")
+        el_first = time.perf_counter() - t0
+        timing[name] = {"step_time_ms_mean": 1e3 * el / max(r0["n_done"], 1),
+                        "step_time_ms_first_s": 1e3 * el_first / n_first,
+                        "sweeps_per_step_max": float(np.max(r0["sweeps"])) if r0["sweeps"].size else 0.0,
+                        "sample_time_ms": 1e3 * cfg.dt}
+    # Observer: how well the output-feedback designs estimate the unmeasured velocity (trial 0).
+    observer = {}
+    for name in ("output_feedback", "output_feedback_tracking"):
+        rms, rel = _velocity_error(kept[name], cfg.dt)
+        observer[name] = {"omega_error_rms_rad_s": rms, "omega_error_relative": rel}
     # Torque-bound sweep
     sweep: dict[float, dict[str, int]] = {}
     for b in cfg.torque_sweep:
         sweep[b] = {}
-        for name in ("state_feedback", "output_feedback", "state_feedback_as_printed", "lqr"):
+        for name in ("state_feedback", "output_feedback", "state_feedback_tracking", "state_feedback_as_printed",
+                     "lqr"):
             c = cfg
             if name == "state_feedback_as_printed":
                 c = validate(Config, {**cfg.model_dump(mode="json"),
                                       "state_feedback_as_printed": {**cfg.state_feedback_as_printed.model_dump(), "bounded": True}})
             met, _ = _run_controller(name, c, trials=cfg.sweep_trials, seed=seed + 1, torque_bound=b, keep=0)
             sweep[b][name] = int(sum(m["success"] for m in met))
-    # Ablation: the working controller with one departure from the paper undone at a time.
+    # Ablation of the working (model-learning) design: its critic removed, its model learning removed.
     ablation = {}
-    for label, change in ABLATION:
+    for label, change in ABLATION_MODEL_LEARNING:
         c = validate(Config, {**cfg.model_dump(mode="json"),
-                              "state_feedback": {**cfg.state_feedback.model_dump(), **change}})
+                              "model_learning": {**cfg.model_learning.model_dump(), **change}})
         met, _ = _run_controller("state_feedback", c, trials=cfg.sweep_trials, seed=seed + 2,
                                  torque_bound=cfg.torque_bound, keep=0)
         row = _row("state_feedback", met)
         ablation[label] = {"change": change, "successes": row["successes"], "diverged": row["diverged"],
-                           "cost_total": row["cost_total"]}
-    # Gain conditions of Theorems 1 and 2 for both configurations, with g(x) along trial 0.
-    gains = {}
+                           "cost_total": row["cost_total"],
+                           "cost_ratio_to_optimum": (row["cost_total"] / opt.cost if row["cost_total"] is not None
+                                                     and opt.converged else None)}
+    # Ablation of the previous working variant: one departure from the paper undone at a time.
+    ablation_tracking = {}
+    for label, change in ABLATION:
+        c = validate(Config, {**cfg.model_dump(mode="json"),
+                              "state_feedback": {**cfg.state_feedback.model_dump(), **change}})
+        met, _ = _run_controller("state_feedback_tracking", c, trials=cfg.sweep_trials, seed=seed + 2,
+                                 torque_bound=cfg.torque_bound, keep=0)
+        row = _row("state_feedback_tracking", met)
+        ablation_tracking[label] = {"change": change, "successes": row["successes"], "diverged": row["diverged"],
+                                    "cost_total": row["cost_total"]}
+    # Gain conditions of Theorems 1 and 2 for paper 5's scheme (working tracking variant and as printed).
+    gains: dict[str, Any] = {"state_feedback": {
+        "applies": False,
+        "reason": "the model-learning critic has no action NN tuned by Eq. (28) and no critic tuned by Eq. (24): "
+                  "Theorems 1-2 of paper 5 (conditions (32)-(35), (53)-(54)) say nothing about it; its critic is "
+                  "trained by Bellman sweeps through a model learned by recursive least squares"}}
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as wlist:
         warnings.simplefilter("always")
-        for name in ("state_feedback", "state_feedback_as_printed"):
-            s = getattr(cfg, name)
+        for name, key in (("state_feedback_tracking", "state_feedback"),
+                          ("state_feedback_as_printed", "state_feedback_as_printed")):
+            s = getattr(cfg, key)
             X = kept[name]["X"][: max(2, kept[name]["X"].shape[0] - 1)]
             X = X[np.all(np.isfinite(X), axis=1) & (np.max(np.abs(X), axis=1) < 1e3)]
             gmin, gmax = input_gain_range(pendulum_dynamics, p.as_array(), X[::5] if X.shape[0] > 5 else X,
                                           dt=cfg.dt, substeps=cfg.substeps, mapping=s.mapping, lam=s.lam)
             common = dict(alpha_a=s.alpha_a, alpha_c=s.alpha_c, gamma=s.gamma, l1=s.l1, n_a=s.n_a, n_c=s.n_c,
                           g_min=gmin, g_max=gmax)
-            gains[name] = {"g_min": gmin, "g_max": gmax, "theorem1": check_theorem1(where=name, **common)}
+            gains[name] = {"applies": True, "g_min": gmin, "g_max": gmax, "theorem1": check_theorem1(where=name, **common)}
             o = cfg.observer_as_printed if name.endswith("as_printed") else cfg.observer
             gains[name]["theorem2"] = check_theorem2(alpha_o=o.alpha_o, n_o=o.n_o, where=name.replace("state", "output"),
                                                      **common)
@@ -390,60 +520,19 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     for name, res in kept.items():
         _trajectory(res, seed).to_netcdf(out / f"trial0_{name}.nc")
     figs = _figures(out, kept, opt, cfg, sweep)
-    T = cfg.trials
-    sf, of = rows["state_feedback"], rows["output_feedback"]
-    sfp, ofp = rows["state_feedback_as_printed"], rows["output_feedback_as_printed"]
-    zc = rows["zero_control"]
-    zero_vs_opt = (zc["cost"] / rows["optimum"]["cost"] - 1.0) if rows["optimum"]["cost"] else None
-    claims = [
-        claim(f"State feedback succeeds in 100 of 100 trials: the scheme as printed ({T} trials, no bound)",
-              "100/100", f"{sfp['successes']}/{T} ({sfp['diverged']} diverged)", sfp["successes"] == T,
-              "Its critic update (24) is a recursion of gain 1/gamma = 2 (the true value is an unstable fixed "
-              "point), the J-bar term of (28) biases the control, and the literal mapping x2 = theta + T omega "
-              "asks for near-deadbeat torques."),
-        claim(f"State feedback succeeds in 100 of 100 trials: our working variant ({T} trials, "
-              f"|F| <= {cfg.torque_bound:g} N m)", "100/100", f"{sf['successes']}/{T}", sf["successes"] == T,
-              "Filtered error e = theta + 0.5 omega, residual-gradient critic, J-bar weight 0.01, anti-windup, "
-              "alpha_a inside (32); each departure is a Deviation in nanoctl.control.adaptive_critic."),
-        claim(f"Output feedback succeeds in 100 of 100 trials: the scheme as printed ({T} trials)", "100/100",
-              f"{ofp['successes']}/{T} ({ofp['diverged']} diverged)", ofp["successes"] == T,
-              "The printed observer (36)/(52) has no output injection and drives x_n-hat toward -l2 x1-tilde; "
-              "alpha_o = 0.8 also breaks (53); and it feeds the printed controller above."),
-        claim(f"Output feedback succeeds in 100 of 100 trials: our working variant ({T} trials)", "100/100",
-              f"{of['successes']}/{T}", of["successes"] == T,
-              "The working controller on our residual NN observer (double-integrator prediction, output "
-              "injection, NLMS on the residual acceleration); a failed trial is a slowly decaying oscillation "
-              "still above 0.05 rad at the end of the run."),
-        claim("Theorem 1 conditions (32)-(35) hold for the Table 1 parameters", "implied",
-              {c["equation"]: c["holds"] for c in gains["state_feedback_as_printed"]["theorem1"]},
-              all(c["holds"] for c in gains["state_feedback_as_printed"]["theorem1"]),
-              "gamma = 0.5 in Table 1 violates (35), which asks gamma > 1/2 strictly; (33) does not catch the "
-              "divergence of the printed critic update."),
-        claim("Theorem 2 conditions (53)-(54) hold for the Table 1 parameters", "implied",
-              {c["equation"]: c["holds"] for c in gains["state_feedback_as_printed"]["theorem2"]},
-              all(c["holds"] for c in gains["state_feedback_as_printed"]["theorem2"]),
-              "alpha_o |phi_o|^2 can reach 0.8 x 5 = 4 > 1 (53), and gamma = 0.5 < sqrt(3)/3 (54)."),
-        claim("The controller is near optimal: its cost approaches the optimum", "near optimal",
-              f"cost_total ratio to the known-model optimum: state feedback {sf['cost_ratio_to_optimum']:.3g}, "
-              f"output feedback {of['cost_ratio_to_optimum']:.3g}, LQR {rows['lqr']['cost_ratio_to_optimum']:.3g}",
-              None if sf["cost_ratio_to_optimum"] is None else bool(sf["cost_ratio_to_optimum"] < 1.5),
-              "Judged on the undiscounted cost over the run; 'near' is taken as within 50 % of the iLQR optimum "
-              "(noise-free, same bound), our threshold, not the paper's. LQR on the linearisation, which knows "
-              "the model, comes closer."),
-        claim("The discounted cost (2) with gamma = 0.5 measures control quality", "used as the criterion",
-              f"zero control scores {zc['cost']:.4g} vs optimum trajectory {rows['optimum']['cost']:.4g} "
-              f"({100 * zero_vs_opt:.3g} % apart)" if zero_vs_opt is not None else "n/a",
-              False,
-              "At gamma = 0.5 and T = 0.05 s only the first few steps count, and the pendulum hardly moves in them "
-              "whatever the controller does: doing nothing scores almost the optimum. Quality must be judged on an "
-              "undiscounted cost over the run (cost_total)."),
-    ]
+    claims = _claims(cfg, rows, ablation, ablation_tracking, gains, observer, opt)
     notes = [
         "Success: the wrapped angle stays below "
         f"{cfg.success_tol_rad} rad from some step on to the end of the {cfg.duration_s:g} s run, with at least "
         f"{cfg.hold_s:g} s of hold, and the run did not diverge.",
-        f"Optimum: iLQR on the noise-free model from theta = pi, {opt.iterations} iterations, converged = {opt.converged}.",
-        "Gain-condition warnings: " + ("; ".join(caught) if caught else "none"),
+        f"Optimum: iLQR of the charged cost (wrapped angle) on the noise-free model from theta = pi, best of "
+        f"{opt.starts} starts (start {opt.best_start}), {opt.iterations} iterations, converged = {opt.converged}, "
+        f"cost {opt.cost:.6g}.",
+        "Model-learning critic, per sample (one trial alone): "
+        + "; ".join(f"{k} {v['step_time_ms_mean']:.3g} ms mean, {v['step_time_ms_first_s']:.3g} ms over the first "
+                    f"second, of the {v['sample_time_ms']:.3g} ms sample" for k, v in timing.items()),
+        "Gain conditions: " + gains["state_feedback"]["reason"] + "; for paper 5's scheme: "
+        + ("; ".join(caught) if caught else "none violated"),
     ]
     tables = [
         {"title": "Per controller (same trials, same noise)",
@@ -455,33 +544,158 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
         {"title": f"Successes of {cfg.sweep_trials} against the torque bound (0 = none)",
          "columns": ["|F| bound [N m]"] + list(next(iter(sweep.values())).keys()),
          "rows": [[("none" if b <= 0 else b)] + list(v.values()) for b, v in sweep.items()]},
-        {"title": f"Ablation of the working state-feedback controller ({cfg.sweep_trials} trials each, "
+        {"title": f"Ablation of the working model-learning critic ({cfg.sweep_trials} trials each, "
+                  f"|F| <= {cfg.torque_bound:g} N m)",
+         "columns": ["variant", "change", "successes", "diverged", "cost_total, mean", "ratio to optimum"],
+         "rows": [[k, v["change"], f"{v['successes']}/{cfg.sweep_trials}", v["diverged"], v["cost_total"],
+                   v["cost_ratio_to_optimum"]] for k, v in ablation.items()]},
+        {"title": f"Ablation of the previous working variant ({cfg.sweep_trials} trials each, "
                   f"|F| <= {cfg.torque_bound:g} N m): one departure undone at a time",
          "columns": ["variant", "change", "successes", "diverged", "cost_total, mean"],
          "rows": [[k, v["change"], f"{v['successes']}/{cfg.sweep_trials}", v["diverged"], v["cost_total"]]
-                  for k, v in ablation.items()]},
-        {"title": "Gain conditions (Theorems 1, 2, paper 5), worst case |phi|^2 = n hidden units",
-         "columns": ["configuration", "g_min", "g_max"] + [c["equation"] for c in gains["state_feedback"]["theorem1"]]
-         + ["Eq. (53)", "Eq. (54)"],
+                  for k, v in ablation_tracking.items()]},
+        {"title": "Gain conditions (Theorems 1, 2, paper 5) of paper 5's scheme, worst case |phi|^2 = n hidden units",
+         "columns": ["configuration", "g_min", "g_max"]
+         + [c["equation"] for c in gains["state_feedback_tracking"]["theorem1"]] + ["Eq. (53)", "Eq. (54)"],
          "rows": [[k, v["g_min"], v["g_max"]] + [c["holds"] for c in v["theorem1"]]
-                  + [c["holds"] for c in v["theorem2"] if c["equation"] in ("Eq. (53)", "Eq. (54)")] for k, v in gains.items()]},
+                  + [c["holds"] for c in v["theorem2"] if c["equation"] in ("Eq. (53)", "Eq. (54)")]
+                  for k, v in gains.items() if v["applies"]]},
     ]
-    ab0, ab1 = ablation.get("working"), ablation.get("no J-bar (critic unused)")
-    if ab0 and ab1:
-        same = ab0["successes"] == ab1["successes"] and ab0["cost_total"] is not None and ab1["cost_total"] is not None
+    return {"controllers": rows, "torque_bound_N_m": cfg.torque_bound, "ablation": ablation,
+            "ablation_tracking": ablation_tracking, "torque_sweep": {str(k): v for k, v in sweep.items()},
+            "gain_conditions": gains, "gain_warnings": caught, "timing": timing, "wall_s": walls,
+            "observer": observer, "claims": claims, "tables": tables, "figures": figs, "notes": notes,
+            "success_definition": notes[0]}
+
+
+def _claims(cfg: Config, rows: dict, ablation: dict, ablation_tracking: dict, gains: dict, observer: dict,
+            opt) -> list[dict]:
+    """The claims of paper 5 on the pendulum, each verdict and explanation computed from this run's numbers."""
+    T = cfg.trials
+    near = NEAR_OPTIMAL_RATIO
+    sf, of = rows["state_feedback"], rows["output_feedback"]
+    sft, oft = rows["state_feedback_tracking"], rows["output_feedback_tracking"]
+    sfp, ofp = rows["state_feedback_as_printed"], rows["output_feedback_as_printed"]
+    zc, op = rows["zero_control"], rows["optimum"]
+    tr = cfg.state_feedback
+    t1 = gains["state_feedback_as_printed"]["theorem1"]
+    t2 = gains["state_feedback_as_printed"]["theorem2"]
+    t1w = gains["state_feedback_tracking"]["theorem1"]
+
+    def ratio(row):
+        r = row["cost_ratio_to_optimum"]
+        return "n/a (optimum not converged)" if r is None else f"{r:.3g}"
+
+    claims = [
+        claim(f"State feedback succeeds in 100 of 100 trials: the scheme as printed ({T} trials, no bound)",
+              "100/100", f"{sfp['successes']}/{T} ({sfp['diverged']} diverged)", sfp["successes"] == T,
+              f"{_failures_text(sfp)}. Printed critic update (24) (a recursion of gain 1/gamma = "
+              f"{1 / cfg.state_feedback_as_printed.gamma:.3g}), J-bar weight 1 in (28) and the literal mapping "
+              "x2 = theta + T omega; Theorem 1 conditions: " + _conditions_text(t1) + "."),
+        claim(f"State feedback succeeds in 100 of 100 trials: our working design ({T} trials, "
+              f"|F| <= {cfg.torque_bound:g} N m)", "100/100", f"{sf['successes']}/{T}", sf["successes"] == T,
+              f"{_failures_text(sf)}. Ours: model learned online by recursive least squares, critic trained by "
+              "Bellman sweeps through it, action = argmin R u^2 + V(next state) (nanoctl.control.model_learning_critic)."),
+        claim(f"State feedback succeeds in 100 of 100 trials: the previous working variant of paper 5's scheme "
+              f"({T} trials)", "100/100", f"{sft['successes']}/{T}", sft["successes"] == T,
+              f"{_failures_text(sft)}. Filtered error e = theta + {tr.lam:g} omega, critic rule {tr.critic_rule}, "
+              f"J-bar weight {tr.jbar_weight:g}, anti-windup {tr.anti_windup}, alpha_a = {tr.alpha_a:g}."),
+        claim(f"Output feedback succeeds in 100 of 100 trials: the scheme as printed ({T} trials)", "100/100",
+              f"{ofp['successes']}/{T} ({ofp['diverged']} diverged)", ofp["successes"] == T,
+              f"{_failures_text(ofp)}. The printed observer (36)/(52) has no output injection; Theorem 2 "
+              "conditions: " + _conditions_text(t2) + "."),
+        claim(f"Output feedback succeeds in 100 of 100 trials: our working design ({T} trials)", "100/100",
+              f"{of['successes']}/{T}", of["successes"] == T,
+              f"{_failures_text(of)}. The same design on the measured angle only: the learned model predicts the "
+              f"velocity, the angle corrects it (gain L = {cfg.model_learning.observer_gain:g})."),
+        claim(f"Output feedback succeeds in 100 of 100 trials: the previous working variant ({T} trials)", "100/100",
+              f"{oft['successes']}/{T}", oft["successes"] == T,
+              f"{_failures_text(oft)}. Residual NN observer (alpha_o = {cfg.observer.alpha_o:g}) feeding the "
+              "previous working controller."),
+        claim("Theorem 1 conditions (32)-(35) hold for the Table 1 parameters", "implied",
+              {c["equation"]: c["holds"] for c in t1}, all(c["holds"] for c in t1), _conditions_text(t1) + "."),
+        claim("Theorem 2 conditions (53)-(54) hold for the Table 1 parameters", "implied",
+              {c["equation"]: c["holds"] for c in t2}, all(c["holds"] for c in t2), _conditions_text(t2) + "."),
+        claim("Theorem 1 conditions hold for the previous working variant", "(conditions of the theorem)",
+              {c["equation"]: c["holds"] for c in t1w}, all(c["holds"] for c in t1w),
+              _conditions_text(t1w) + ". The working design (model-learning critic) is outside the theorems: "
+              + gains["state_feedback"]["reason"] + "."),
+    ]
+    # Near-optimality: both feedback designs, on the undiscounted cost charged.
+    rs, ro = sf["cost_ratio_to_optimum"], of["cost_ratio_to_optimum"]
+    verdict = None
+    if rs is not None and ro is not None:
+        verdict = bool(rs <= near and ro <= near and sf["successes"] == T and of["successes"] == T)
+    worse = [k for k, r in (("state feedback", rs), ("output feedback", ro)) if r is not None and r > near]
+    claims.append(claim(
+        "The controller is near optimal: its cost approaches the optimum (state and output feedback)", "near optimal",
+        f"cost_total ratio to the optimum: state feedback {ratio(sf)} ({sf['successes']}/{T}), output feedback "
+        f"{ratio(of)} ({of['successes']}/{T}); previous variant {ratio(sft)} / {ratio(oft)}; LQR {ratio(rows['lqr'])}",
+        verdict,
+        ("The optimum did not converge: no verdict. " if not op["converged"] else "")
+        + f"'Near' = within {near:g} of the known-model optimum of the same undiscounted cost (our threshold, not "
+        f"the paper's; the optimum knows the model, the start and the noise-free future). "
+        + (f"Over the threshold: {', '.join(worse)}." if worse else "Both designs are within it.")))
+    claims.append(claim(
+        "The scheme as printed or its previous working variant is near optimal", "near optimal",
+        f"previous variant: state feedback {ratio(sft)}, output feedback {ratio(oft)}",
+        None if sft["cost_ratio_to_optimum"] is None or oft["cost_ratio_to_optimum"] is None
+        else bool(sft["cost_ratio_to_optimum"] <= near and oft["cost_ratio_to_optimum"] <= near),
+        f"Same threshold {near:g}; the as-printed scheme has no finite cost (it diverges: "
+        f"{sfp['diverged']}/{T} and {ofp['diverged']}/{T})."))
+    # The discounted cost (2) as a measure of quality: does it rank doing nothing below the optimum?
+    if op["cost"] and zc["cost"] is not None:
+        gap = zc["cost"] / op["cost"] - 1.0
+        ranks_wrong = zc["cost"] < op["cost"]
         claims.append(claim(
-            "The critic NN improves the control (the action is tuned by the critic's cost-to-go, Sec. III.D)",
+            f"The discounted cost (2) with gamma = {cfg.state_feedback.gamma:g} measures control quality",
+            "used as the criterion",
+            f"zero control scores {zc['cost']:.4g}, the optimum's trajectory {op['cost']:.4g} "
+            f"({100 * abs(gap):.3g} % {'below' if gap < 0 else 'above'}); undiscounted: zero control "
+            f"{ratio(zc)} x the optimum",
+            not ranks_wrong,
+            (f"At gamma = {cfg.state_feedback.gamma:g} and T = {cfg.dt:g} s only the first steps count: doing "
+             f"nothing scores {100 * abs(gap):.3g} % below the optimum's trajectory, which spends torque at the "
+             "start to swing up, so (2) ranks doing nothing first. " if ranks_wrong else
+             "The discounted cost ranks doing nothing above the optimum here. ")
+            + "Quality is judged on the undiscounted cost over the run (cost_total)."))
+    # The critic matters (working design) and the J-bar path of the previous variant.
+    w, off = ablation.get("working"), ablation.get("critic_off")
+    if w and off and w["cost_total"] is not None:
+        inc = (off["cost_total"] / w["cost_total"] - 1.0) if off["cost_total"] is not None else None
+        claims.append(claim(
+            "The critic NN improves the control (the action is shaped by the critic's cost-to-go, Sec. III.D)",
             "critic shapes the action",
-            f"working: {ab0['successes']}/{cfg.sweep_trials}, cost_total {ab0['cost_total']:.4g}; with the J-bar "
-            f"weight 0 (the critic never reaches the action): {ab1['successes']}/{cfg.sweep_trials}, cost_total "
-            f"{ab1['cost_total']:.4g}" if same else "see the ablation table",
-            None if not same else bool(abs(ab0["cost_total"] - ab1["cost_total"]) > 0.02 * ab1["cost_total"]),
-            "The critic enters the action update (28) only through J-bar; at the weight that works (0.01) or at 0 "
-            "the controller is, in effect, an adaptive NN tracking controller on the filtered error. At the "
-            "printed weight 1 the J-bar bias wrecks the loop (ablation table)."))
-    return {"controllers": rows, "torque_bound_N_m": cfg.torque_bound, "ablation": ablation, "torque_sweep": {str(k): v for k, v in sweep.items()},
-            "gain_conditions": gains, "gain_warnings": caught, "claims": claims, "tables": tables, "figures": figs,
-            "notes": notes, "success_definition": notes[0]}
+            f"working: {w['successes']}/{cfg.sweep_trials}, cost_total {w['cost_total']:.4g}; critic_off: "
+            f"{off['successes']}/{cfg.sweep_trials}, cost_total "
+            + (f"{off['cost_total']:.4g} ({100 * inc:+.3g} %)" if inc is not None else "inf (diverged)"),
+            bool(inc is None or inc >= 0.05),
+            "critic_off: the action minimises R u^2 + Q theta(k+1)^2 of the learned model's next state instead of "
+            "R u^2 + V(next state), everything else equal; 'improves' = at least 5 % cheaper (our threshold)."))
+    ab0, ab1 = ablation_tracking.get("working"), ablation_tracking.get("no J-bar (critic unused)")
+    if ab0 and ab1 and ab0["cost_total"] is not None and ab1["cost_total"] is not None:
+        d = ab0["cost_total"] / ab1["cost_total"] - 1.0
+        claims.append(claim(
+            "In paper 5's scheme the critic improves the control (previous working variant, through J-bar)",
+            "critic shapes the action",
+            f"J-bar weight {tr.jbar_weight:g}: cost_total {ab0['cost_total']:.4g}; J-bar weight 0: "
+            f"{ab1['cost_total']:.4g} ({100 * d:+.3g} %)",
+            bool(d <= -0.05),
+            "The critic reaches the action of (28) only through J-bar; 'improves' = at least 5 % cheaper with it "
+            f"(our threshold); here the difference is {100 * abs(d):.2g} %."))
+    # The observer estimates the unmeasured states (Sec. IV, paper 5).
+    ob, obt = observer["output_feedback"], observer["output_feedback_tracking"]
+    if ob["omega_error_relative"] is not None:
+        claims.append(claim(
+            "The NN observer estimates the unmeasured states (Sec. IV, paper 5)", "estimates converge",
+            f"velocity estimate error after the first second (trial 0): working design "
+            f"{ob['omega_error_rms_rad_s']:.3g} rad/s RMS ({100 * ob['omega_error_relative']:.3g} % of the peak "
+            "velocity)" + (f"; previous variant {obt['omega_error_rms_rad_s']:.3g} rad/s "
+                           f"({100 * obt['omega_error_relative']:.3g} %)" if obt["omega_error_relative"] is not None
+                           else ""),
+            bool(ob["omega_error_relative"] < OBSERVER_TOL),
+            f"'Estimates' = RMS error after 1 s below {100 * OBSERVER_TOL:g} % of the peak velocity (our threshold)."))
+    return claims
 
 
 class SimConfig(Config):

@@ -509,6 +509,57 @@ def sensitivity(cfg: Config, seeds, progress) -> dict[str, Any]:
                                             for r in matching]}
 
 
+#: Claims' thresholds (ours): oscillation index below which the force "does not oscillate much", and the
+#: factor on J within which the high-gain-observer design "works as" the state-feedback one.
+OSCILLATION_INDEX = 2.0
+HGO_COST_FACTOR = 1.5
+
+
+def _oscillation_and_noise_claims(cfg: Config, per: dict, sens: dict | None, out: list[dict]) -> None:
+    """Paper 1's checkable claims on oscillation (Figs. 9, 11), the HGO (Figs. 12-13) and noise, from this run."""
+    # Oscillation of the applied force (Figs. 9, 11): total variation over twice the peak, after contact.
+    def osc(k):
+        tv, pk = per[k]["force_tv_after_contact_N"]["mean"], per[k]["peak_force_N"]["mean"]
+        return None if tv is None or not pk else tv / (2.0 * pk)
+
+    idx = {k: osc(k) for k in ("pd", "robust", "critic", "critic_hgo") if k in per}
+    for k, fig, what in (("robust", "Fig. 9", "The robust controller applies the force without large oscillation"),
+                         ("critic", "Fig. 11", "The NN controller avoids oscillation of the applied force")):
+        if k in idx:
+            v = idx[k]
+            out.append(claim(f"{what} ({fig})", "no large oscillation", {"oscillation_index": v, **{
+                f"{q}_index": idx[q] for q in idx if q != k}}, None if v is None else bool(v < OSCILLATION_INDEX),
+                "oscillation index = total variation of F_ext after contact / (2 x peak |F_ext|): 0.5 for a "
+                f"monotone rise, +1 per full swing of the peak amplitude; 'no large oscillation' = below "
+                f"{OSCILLATION_INDEX:g} (our threshold)" + (f"; here {v:.3g}" if v is not None else
+                                                           "; no contact, no figure")))
+    if "critic_hgo" in per and "critic" in per:
+        h, c = per["critic_hgo"], per["critic"]
+        jh, jc = h["cost"]["mean"], c["cost"]["mean"]
+        ok = bool(h["captured_fraction"] >= c["captured_fraction"] and jh is not None and jc is not None
+                  and jh <= HGO_COST_FACTOR * jc)
+        out.append(claim("With the high-gain observer (output feedback) the NN controller still picks up the ball "
+                         "(Figs. 12-13)", "works as with the full state",
+                         {"captured_fraction_hgo": h["captured_fraction"], "captured_fraction_state": c["captured_fraction"],
+                          "J_hgo": jh, "J_state": jc}, ok,
+                         f"'works' = captured in at least as many seeds and J within {HGO_COST_FACTOR:g}x of the "
+                         "state-feedback NN (our threshold); here "
+                         + (f"J ratio {jh / jc:.3g}" if jh is not None and jc else "no finite J")))
+    if sens is not None and "robust" in per and "critic" in per:
+        rows = {r["change"]: r for r in sens["one_at_a_time"]}
+        a, b = rows.get("as configured"), rows.get("no force noise")
+        if a and b:
+            u = cfg.cost.units
+            inc = {k: (a[f"J_{u}"][k] / b[f"J_{u}"][k] - 1.0) if a[f"J_{u}"].get(k) and b[f"J_{u}"].get(k) else None
+                   for k in ("robust", "critic")}
+            ok = None if None in inc.values() else bool(inc["critic"] < inc["robust"])
+            out.append(claim("The NN controller tolerates the force noise better than the robust one", "better",
+                             {"J_increase_with_noise": inc}, ok,
+                             "relative increase of J from no force noise to the configured noise, same seeds"
+                             + ("" if ok is None else f": NN {100 * inc['critic']:+.3g} %, robust "
+                                                      f"{100 * inc['robust']:+.3g} %")))
+
+
 # ------------------------------------------------------------------ figures
 def _figures(trajs: dict[str, Trajectory], out: Path, D0: float) -> list[dict[str, str]]:
     from nanoctl.experiments.plotting import new_figure, save_figure
@@ -644,6 +695,7 @@ def _claims(cfg: Config, per: dict, sens: dict | None) -> list[dict]:
         out.append(claim("PD applied force the most oscillatory", "Fig. 7 vs 9, 11",
                          tvs, bool(base and all(tvs["pd"] > tvs[k] for k in base)),
                          "total variation of F_ext over the run [N], mean over seeds"))
+    _oscillation_and_noise_claims(cfg, per, sens, out)
     if "adaptive" in per and "robust" in per:
         Ja = {u: {k: per[k]["cost_all_units"][u]["mean"] for k in ("pd", "robust", "adaptive") if k in per}
               for u in COST_UNITS}

@@ -567,17 +567,28 @@ def _claims(cfg: Config, cases: dict[str, dict[str, Any]],
     if g("nn_rough"):
         c = g("nn_rough")
         t = c["convergence_time_s"]
+        one = bool(t is not None and t < 0.4)
+        many = None
+        if spread:
+            ts_ = [r["convergence_time_s"] for r in spread]
+            many = sum(x is not None and x < 0.4 for x in ts_)
+        margin = c.get("tracking_rmse_m")
         out.append(claim("NN controller: tracking errors converge in less than 0.4 s with roughness (Fig. 8)",
-                         "< 0.4 s", t, bool(t is not None and t < 0.4),
+                         "< 0.4 s", t, one if many is None else bool(one and many == len(spread)),
                          f"first time after which the x-y error stays within {band:g} m until B "
                          f"(gains from the {c['gain_rule']} rule); "
-                         + ("never converged" if t is None else f"converged at {t:.3g} s")))
+                         + ("never converged" if t is None else f"converged at {t:.3g} s")
+                         + (f"; x-y rmse {margin:.3g} m against the {band:g} m band" if margin is not None else "")
+                         + ("" if many is None else f"; judged over seeds: {many} of {len(spread)} converge "
+                            "in < 0.4 s (one seed alone does not decide a claim this close to its band)")))
     if g("nn_rough_decade"):
         c = g("nn_rough_decade")
         t = c["convergence_time_s"]
         out.append(claim("NN converges in < 0.4 s, with F = 0.1 of paper 4 and K_v one decade above Lambda",
                          "< 0.4 s", t, bool(t is not None and t < 0.4),
-                         f"ramp lag v / (F |phi|^2 Lambda) ~ {c['tracking_rmse_m']:.2g} m stays above the band"))
+                         f"ramp lag v / (F |phi|^2 Lambda): x-y rmse {c['tracking_rmse_m']:.2g} m, "
+                         + ("above" if c["tracking_rmse_m"] > band else "within") + f" the {band:g} m band; "
+                         + ("never converged" if t is None else f"converged at {t:.3g} s")))
     for suffix, label in (("", "as designed (same K_v as the NN)"), ("_fast", "fast gains (r-loop pole 50 kHz)")):
         fl, ro = g("pd_flat" + suffix), g("pd_rough" + suffix)
         if fl:

@@ -704,8 +704,18 @@ def _claims(cfg: Config, cases: dict[str, dict[str, Any]], mc: dict[str, Any] | 
                                           "contact_lost": nc["contact_lost"],
                                           "tracking_rmse_m": nc["tracking_rmse_m"]}, bool(worse),
                          "'deteriorates' = the particle ends more than 2x farther from its goal (sample frame) "
-                         "than with compensation, or contact lost only without it; the stage itself tracks s_d "
-                         "equally well, it is the particle that is missed"))
+                         "than with compensation, or contact lost only without it; here "
+                         f"{nc['final_particle_error_m']:.3g} m vs {a['final_particle_error_m']:.3g} m, contact lost "
+                         f"{nc['contact_lost']} (with compensation {a['contact_lost']})"))
+        out.append(claim("Without drift compensation the closed loop goes towards instability (Fig. 7)",
+                         "towards instability", {"diverged": nc["diverged"], "tracking_rmse_m": nc["tracking_rmse_m"],
+                                                 "compensated_tracking_rmse_m": a["tracking_rmse_m"]},
+                         bool(nc["diverged"]),
+                         "'instability' = the run diverged (a state non-finite or beyond its bound); here "
+                         + ("it diverged" if nc["diverged"] else
+                            "it did not: the stage keeps tracking s_d (rmse "
+                            + ("n/a" if nc["tracking_rmse_m"] is None else f"{nc['tracking_rmse_m']:.3g} m")
+                            + "), only the particle is missed")))
     for n, rows in gains.items():
         bad = [r["equation"] for r in rows if "condition" in r and not r["holds_worst_case"]]
         out.append(claim(f"Theorem 1 conditions (37)-(40) hold for the configuration ({n})", "hold",

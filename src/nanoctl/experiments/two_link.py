@@ -50,8 +50,8 @@ CONTROLLERS = {
     "output_feedback": "adaptive critic on the residual NN observer",
     "pd_gravity": "PD plus exact gravity compensation G(q) (model-based baseline)",
     "lqr": "LQR (python-control dlqr) on the linearisation at q = 0 plus G(q) feed-forward",
-    "optimum": "iLQR optimum of the cost beyond gravity (known model, noise-free)",
-    "optimum_reach_zero": "the same with a heavy terminal weight: the cheapest trajectory that ends at zero",
+    "optimum": "iLQR optimum of the cost charged that enters and holds the band by the working settling time",
+    "optimum_free": "the same cost without the band: free to stay off zero",
 }
 
 #: Working settings. alpha_a = 0.5: (32) asks alpha_a |phi_a|^2 < g_min/g_max^2 ~ 9 here
@@ -79,12 +79,12 @@ class Config(StrictModel):
     observer_as_printed: ObserverSettings = ObserverSettings(alpha_o=0.01, n_o=5, l2=0.5)  # Table 2, paper 5
     pd_kp: float = Field(300.0, ge=0)  # [N m/rad]
     pd_kd: float = Field(60.0, ge=0)  # [N m s/rad]
-    optimum_max_iter: int = Field(40, ge=1)
-    reach_zero_terminal_weight: float = Field(1e6, gt=0)  # Qf of the second optimum (arm back at zero at the end)
+    optimum_max_iter: int = Field(200, ge=1)
+    band_weights: list[float] = [1e4, 1e5, 1e6]  # error-weight factors after the settling time, tried in turn
     workers: int = Field(2, ge=1, le=64)  # threads for independent trials (results do not depend on it)
 
 
-QUICK = {"trials": 3, "duration_s": 1.5, "optimum_max_iter": 15}
+QUICK = {"trials": 3, "duration_s": 1.5, "optimum_max_iter": 60}
 
 
 def _metrics(res: dict, cfg: Config, p: np.ndarray, gamma: float, Q: float, R: float) -> dict[str, Any]:
@@ -155,6 +155,72 @@ def _row(met: list[dict]) -> dict[str, Any]:
             "cost": c["mean"], "cost_beyond_gravity": cb["mean"], "diverged": c["n_diverged"]}
 
 
+NEAR_OPTIMAL_RATIO = 1.5  # the claims' threshold (ours) on the ratio to the band optimum
+
+
+def _conds_text(conds: list[dict]) -> str:
+    bad = [f"{c['equation']}: {c['condition']} = {c['value']:.3g} not in ({c['lower']:.3g}, {c['upper']:.3g})"
+           for c in conds if not c["holds"]]
+    return "; ".join(bad) if bad else "all hold"
+
+
+def _claims(cfg: Config, rows: dict, gains: dict) -> list[dict]:
+    """Claims of paper 5 on the arm, each verdict and explanation computed from this run's numbers."""
+    sf, of, sfp = rows["state_feedback"], rows["output_feedback"], rows["state_feedback_as_printed"]
+    ofp = rows["output_feedback_as_printed"]
+    band = cfg.settle_band_deg
+    w = cfg.state_feedback
+
+    def fe(row):
+        return "n/a" if row["final_error_deg"] is None else f"{row['final_error_deg']:.3g} deg"
+
+    def how(row):
+        if row["settled"] == row["trials"]:
+            return f"all {row['trials']} settled"
+        return (f"{row['trials'] - row['settled']} of {row['trials']} not within {band} deg at the end "
+                f"({row['diverged']} diverged); mean final error {fe(row)}")
+
+    def ratio(row):
+        r = row.get("cost_ratio_to_optimum")
+        return "n/a" if r is None else f"{r:.3g}"
+
+    o = rows.get("optimum")
+    t1 = gains["state_feedback_as_printed"]["theorem1"]
+    claims = [
+        claim("State feedback brings the arm back to zero (Fig. 6): the scheme as printed (Table 2)", "accomplished",
+              f"{sfp['settled']}/{sfp['trials']} within {band} deg; final error {fe(sfp)}",
+              sfp["settled"] == sfp["trials"],
+              f"{how(sfp)}. Table 2's alpha_a = {cfg.state_feedback_as_printed.alpha_a:g}."),
+        claim("State feedback brings the arm back to zero (Fig. 6): our working variant", "accomplished",
+              f"{sf['settled']}/{sf['trials']} within {band} deg in {cfg.duration_s:g} s; final error {fe(sf)}",
+              sf["settled"] == sf["trials"],
+              f"{how(sf)}. Fixed -kv e_n term (kv = {w.kv:g}), filtered error with lambda = {w.lam:g} s, "
+              f"alpha_a = {w.alpha_a:g}, critic rule {w.critic_rule}, J-bar weight {w.jbar_weight:g}."),
+        claim("Output feedback brings the arm back to zero (Fig. 7): the scheme as printed", "accomplished",
+              f"{ofp['settled']}/{ofp['trials']}; final error {fe(ofp)}", ofp["settled"] == ofp["trials"],
+              f"{how(ofp)}."),
+        claim("Output feedback brings the arm back to zero (Fig. 7): our working variant", "accomplished",
+              f"{of['settled']}/{of['trials']}; final error {fe(of)}", of["settled"] == of["trials"],
+              f"{how(of)}. Residual NN observer, b0 = {cfg.observer.b0:g}."),
+    ]
+    rs, ro = sf.get("cost_ratio_to_optimum"), of.get("cost_ratio_to_optimum")
+    claims.append(claim(
+        "Both designs reach the target with low cost (near optimal)", "lowest cost",
+        f"cost beyond gravity, ratio to the optimum that holds the {band} deg band from "
+        + (f"{o['band']['settle_by_s']:.3g} s" if o else "-")
+        + f": state feedback {ratio(sf)}, output feedback {ratio(of)}, PD+gravity {ratio(rows['pd_gravity'])}, "
+        f"LQR {ratio(rows['lqr'])}",
+        None if rs is None or ro is None else bool(rs <= NEAR_OPTIMAL_RATIO and ro <= NEAR_OPTIMAL_RATIO),
+        ("No verdict: the band optimum did not converge or did not hold the band. " if rs is None else "")
+        + f"Near = within {NEAR_OPTIMAL_RATIO:g} of the known-model optimum of the same undiscounted cost that "
+        "enters and holds the band by the working controller's settling time (our threshold). The free optimum "
+        f"(no band) ends {rows['optimum_free']['final_error_deg']:.3g} deg off zero."))
+    claims.append(claim(
+        "Theorem 1 conditions hold for Table 2", "implied", {c["equation"]: c["holds"] for c in t1},
+        all(c["holds"] for c in t1), _conds_text(t1) + "; g(x) = T^2 M^-1 is not diagonal (Assumption 1)."))
+    return claims
+
+
 def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     """Run the controllers and baselines on the same trials; write data and figures; return the summary."""
     from nanoctl.experiments.plotting import new_figure, save_figure
@@ -169,26 +235,49 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     n = int(round(cfg.duration_s / cfg.dt))
     s = cfg.state_feedback
     x0 = np.array([np.deg2rad(cfg.q0_deg), np.deg2rad(cfg.q0_deg), 0.0, 0.0])
-    progress.log(f"[{NAME}] iLQR optimum over {n} steps ...")
-    guesses = [kept[k]["U"] for k in ("pd_gravity", "state_feedback") if kept[k]["U"].shape[0] == n]
-    opt = ilqr(two_link_dynamics, p, x0, dt=cfg.dt, substeps=cfg.substeps, n_steps=n, Q=s.Q, R=s.R,
-               u_max=np.full(2, cfg.torque_bound), uref_fn=two_link_gravity_of_state,
-               initial_guesses=guesses or None, max_iter=cfg.optimum_max_iter)
-    kept["optimum"] = {"t": np.arange(n + 1) * cfg.dt, "X": opt.X, "U": opt.U, "diverged": False}
-    rows["optimum"] = {**_row([_metrics(kept["optimum"], cfg, p, s.gamma, s.Q, s.R)]), "iterations": opt.iterations,
-                       "converged": opt.converged}
-    # The same stage cost with a heavy terminal weight: the cheapest way that does bring the arm back to zero.
-    optz = ilqr(two_link_dynamics, p, x0, dt=cfg.dt, substeps=cfg.substeps, n_steps=n, Q=s.Q, R=s.R,
-                u_max=np.full(2, cfg.torque_bound), uref_fn=two_link_gravity_of_state,
-                initial_guesses=guesses or None, max_iter=cfg.optimum_max_iter, Qf=cfg.reach_zero_terminal_weight)
-    kept["optimum_reach_zero"] = {"t": np.arange(n + 1) * cfg.dt, "X": optz.X, "U": optz.U, "diverged": False}
-    rows["optimum_reach_zero"] = {**_row([_metrics(kept["optimum_reach_zero"], cfg, p, s.gamma, s.Q, s.R)]),
-                                  "iterations": optz.iterations, "converged": optz.converged}
+    progress.log(f"[{NAME}] iLQR optima over {n} steps ...")
+    guesses = [kept[k]["U"] for k in ("pd_gravity", "state_feedback", "output_feedback", "lqr")
+               if kept[k]["U"].shape[0] == n]
+    common = dict(dt=cfg.dt, substeps=cfg.substeps, n_steps=n, Q=s.Q, R=s.R, u_max=np.full(2, cfg.torque_bound),
+                  uref_fn=two_link_gravity_of_state, max_iter=cfg.optimum_max_iter)
+    # The optimum of the cost charged, constrained to enter and hold the settling band by the working
+    # controller's settling time (penalty form: a heavy error weight from then on, raised until the band holds).
+    t_s = rows["state_feedback"]["settling_time_s"]
+    band_info: dict[str, Any] = {"settle_by_s": t_s, "weights_tried": []}
+    opt = None
+    if t_s is not None:
+        k_s = int(round(t_s / cfg.dt))
+        for wgt in cfg.band_weights:
+            qw = np.ones(n + 1)
+            qw[k_s:] = wgt
+            cand = ilqr(two_link_dynamics, p, x0, initial_guesses=guesses or None, q_weights=qw, **common)
+            held = float(np.rad2deg(np.max(np.abs(cand.X[k_s:, :2]))))
+            band_info["weights_tried"].append({"weight": wgt, "max_error_after_deg": held,
+                                               "converged": cand.converged, "iterations": cand.iterations})
+            opt = cand
+            if held < cfg.settle_band_deg:
+                break
+        band_info["band_held"] = bool(band_info["weights_tried"][-1]["max_error_after_deg"] < cfg.settle_band_deg)
+    else:
+        band_info["band_held"] = False
+    if opt is not None:
+        kept["optimum"] = {"t": np.arange(n + 1) * cfg.dt, "X": opt.X, "U": opt.U, "diverged": False}
+        rows["optimum"] = {**_row([_metrics(kept["optimum"], cfg, p, s.gamma, s.Q, s.R)]),
+                           "iterations": opt.iterations,
+                           "converged": bool(opt.converged and band_info["band_held"]), "band": band_info}
+    # The unconstrained optimum of the same cost (free to stay off zero), for comparison.
+    optf = ilqr(two_link_dynamics, p, x0, initial_guesses=guesses or None, **common)
+    kept["optimum_free"] = {"t": np.arange(n + 1) * cfg.dt, "X": optf.X, "U": optf.U, "diverged": False}
+    rows["optimum_free"] = {**_row([_metrics(kept["optimum_free"], cfg, p, s.gamma, s.Q, s.R)]),
+                            "iterations": optf.iterations, "converged": optf.converged}
+    ref = rows.get("optimum")
+    ok_ref = ref is not None and ref["converged"]
     for row in rows.values():
         cb = row["cost_beyond_gravity"]
-        row["cost_ratio_to_optimum"] = cb / rows["optimum"]["cost_beyond_gravity"] if cb is not None else None
-        row["cost_ratio_to_reach_zero_optimum"] = (cb / rows["optimum_reach_zero"]["cost_beyond_gravity"]
-                                                   if cb is not None else None)
+        # an unconverged optimum (or one that does not hold the band) feeds no ratio
+        row["cost_ratio_to_optimum"] = cb / ref["cost_beyond_gravity"] if (cb is not None and ok_ref) else None
+        row["cost_ratio_to_free_optimum"] = (cb / rows["optimum_free"]["cost_beyond_gravity"]
+                                             if cb is not None and rows["optimum_free"]["converged"] else None)
     # Gain conditions along trial 0
     gains, caught = {}, []
     with warnings.catch_warnings(record=True) as wl:
@@ -212,6 +301,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     for nm, fname, num in [("state_feedback", "fig6_state_feedback.png", 6), ("output_feedback", "fig7_output_feedback.png", 7)]:
         fig, ax = new_figure(2, 1)
         for key, style in [(nm, "-"), (f"{nm}_as_printed", "--"), ("optimum", ":")]:
+            if key not in kept:
+                continue
             r = kept[key]
             ax[0, 0].plot(r["t"], np.rad2deg(r["X"][:, 0]), style, label=f"q1 {key}")
             ax[0, 0].plot(r["t"], np.rad2deg(r["X"][:, 1]), style, label=f"q2 {key}")
@@ -230,48 +321,20 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     sf, of, sfp = rows["state_feedback"], rows["output_feedback"], rows["state_feedback_as_printed"]
     ofp = rows["output_feedback_as_printed"]
     band = cfg.settle_band_deg
-    claims = [
-        claim("State feedback brings the arm back to zero (Fig. 6): the scheme as printed (Table 2)", "accomplished",
-              f"{sfp['settled']}/{sfp['trials']} within {band} deg; final error {sfp['final_error_deg']:.3g} deg",
-              sfp["settled"] == sfp["trials"],
-              "With Table 2's alpha_a = 1e-5 the action NN cannot build the 52.9 N m that holds the arm against "
-              "gravity: the arm falls and hangs."),
-        claim("State feedback brings the arm back to zero (Fig. 6): our working variant", "accomplished",
-              f"{sf['settled']}/{sf['trials']} within {band} deg in {cfg.duration_s:g} s; final error "
-              f"{sf['final_error_deg']:.3g} deg", sf["settled"] == sf["trials"],
-              "Adds a fixed -kv e_n term (kv = 300, the structure of Lewis-style NN robot controllers), filtered "
-              "error with lambda = 0.2 s, alpha_a = 0.5 inside (32), residual-gradient critic, no J-bar."),
-        claim("Output feedback brings the arm back to zero (Fig. 7): the scheme as printed", "accomplished",
-              f"{ofp['settled']}/{ofp['trials']}; final error {ofp['final_error_deg']:.3g} deg",
-              ofp["settled"] == ofp["trials"], "The printed observer cannot help a controller that cannot hold the arm."),
-        claim("Output feedback brings the arm back to zero (Fig. 7): our working variant", "accomplished",
-              f"{of['settled']}/{of['trials']}; final error {of['final_error_deg']:.3g} deg",
-              of["settled"] == of["trials"], "The working controller on the residual NN observer (b0 = 0: no input model)."),
-        claim("Both designs reach the target with low cost (near optimal)", "lowest cost",
-              f"cost beyond gravity, ratio to the iLQR optimum: state feedback {sf['cost_ratio_to_optimum']:.3g}, "
-              f"output feedback {of['cost_ratio_to_optimum']:.3g}, PD+gravity {rows['pd_gravity']['cost_ratio_to_optimum']:.3g}, "
-              f"LQR {rows['lqr']['cost_ratio_to_optimum']:.3g}",
-              None if sf["cost_ratio_to_optimum"] is None else bool(sf["cost_ratio_to_optimum"] < 1.5),
-              f"Against the cheapest trajectory that does reach zero (same stage cost, terminal weight "
-              f"{cfg.reach_zero_terminal_weight:g}): state feedback {sf['cost_ratio_to_reach_zero_optimum']:.3g}, "
-              f"PD+gravity {rows['pd_gravity']['cost_ratio_to_reach_zero_optimum']:.3g}. "
-              "Near optimal taken as within 50 % of the known-model optimum of the undiscounted cost beyond gravity. "
-              f"With Table 2's Q = 1 and R = 2 (q in rad, tau in N m) the optimum hardly moves the arm (final error "
-              f"{rows['optimum']['final_error_deg']:.3g} deg): returning to zero costs more torque than the angle error "
-              "it removes, so the paper's goal (back to zero) and its cost disagree; every controller that does reach "
-              "zero pays for it."),
-        claim("Theorem 1 conditions hold for Table 2", "implied",
-              {c["equation"]: c["holds"] for c in gains["state_feedback_as_printed"]["theorem1"]},
-              all(c["holds"] for c in gains["state_feedback_as_printed"]["theorem1"]),
-              "gamma = 0.5 violates (35); g(x) = T^2 M^-1 is not diagonal (Assumption 1 asks a diagonal g)."),
-    ]
+    claims = _claims(cfg, rows, gains)
     tables = [{"title": "Per controller (same trials, same disturbance)",
                "columns": ["controller", "settled", "settling time [s]", "final error [deg]", "cost (2)",
-                           "cost beyond gravity", "ratio to optimum", "ratio to reach-zero optimum"],
+                           "cost beyond gravity", "ratio to optimum", "ratio to free optimum"],
                "rows": [[k, f"{v['settled']}/{v['trials']}", v["settling_time_s"], v["final_error_deg"], v["cost"],
-                         v["cost_beyond_gravity"], v["cost_ratio_to_optimum"], v["cost_ratio_to_reach_zero_optimum"]]
+                         v["cost_beyond_gravity"], v["cost_ratio_to_optimum"], v["cost_ratio_to_free_optimum"]]
                         for k, v in rows.items()]}]
-    notes = [f"Optimum: iLQR, {opt.iterations} iterations, converged = {opt.converged}.",
+    o = rows.get("optimum")
+    notes = [(f"Optimum (band by {o['band']['settle_by_s']:.3g} s): iLQR, {o['iterations']} iterations, "
+              f"converged and band held = {o['converged']}; weights tried {o['band']['weights_tried']}.")
+             if o else "No band optimum: the working controller did not settle.",
+             f"Free optimum: {rows['optimum_free']['iterations']} iterations, converged = "
+             f"{rows['optimum_free']['converged']}, final error {rows['optimum_free']['final_error_deg']:.3g} deg.",
              "Gain-condition warnings: " + ("; ".join(caught) if caught else "none")]
+    del sf, of, sfp, ofp, band
     return {"controllers": rows, "gain_conditions": gains, "gain_warnings": caught, "claims": claims,
             "tables": tables, "figures": figs, "notes": notes}
