@@ -2,8 +2,6 @@
 
 import copy
 
-import pytest
-
 from nanoctl.config import validate
 from nanoctl.experiments import pendulum, two_link
 

@@ -76,7 +76,10 @@ def test_two_link_quick(tmp_path):
     assert c["state_feedback_as_printed"]["final_error_deg"] > 45
     assert c["state_feedback"]["final_error_deg"] < 2.0
     assert c["pd_gravity"]["final_error_deg"] < 0.5
-    assert np.isfinite(c["optimum"]["cost_beyond_gravity"])
+    assert np.isfinite(c["optimum_free"]["cost_beyond_gravity"]) and c["optimum_free"]["converged"]
+    # QUICK (1.5 s): the working controller does not settle, so there is no band optimum and no ratio
+    if c["state_feedback"]["settling_time_s"] is None:
+        assert "optimum" not in c and c["state_feedback"]["cost_ratio_to_optimum"] is None
 
 
 def test_threaded_trials_equal_sequential():

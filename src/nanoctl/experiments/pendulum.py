@@ -428,7 +428,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     n = int(round(cfg.duration_s / cfg.dt))
     Q, R, gamma = cfg.state_feedback.Q, cfg.state_feedback.R, cfg.state_feedback.gamma
     progress.log(f"[{NAME}] iLQR optimum over {n} steps ...")
-    opt = optimum(cfg, extra_guesses=[kept[k]["U"] for k in ("state_feedback", "lqr") if kept[k]["U"].shape[0] == n])
+    # (the closed loops' controls as extra starts only found worse local optima, 121-137, at a high iLQR cost)
+    opt = optimum(cfg)
     r_opt = Q * _wrap(opt.X[:-1, 0]) ** 2 + R * opt.U[:, 0] ** 2
     rows["optimum"] = {"trials": 1, "successes": None, "diverged": 0, "cost": discounted_cost(r_opt, gamma),
                        "cost_worst": None, "cost_total": opt.cost, "cost_total_std": None,
