@@ -104,6 +104,11 @@ def test_quick_reproduce_writes_summary(tmp_path):
     assert "m/s^2" in data["cost_units"]
     assert data["sensitivity"]["n_combinations"] == 48
     assert len(data["claims"]) >= 6
+    titles = [c["claim"] for c in data["claims"]]
+    for start in ("The robust controller applies the force without large oscillation",
+                  "The NN controller avoids oscillation", "With the high-gain observer",
+                  "The NN controller tolerates the force noise better"):
+        assert any(t.startswith(start) for t in titles), start
     for f in data["figures"]:
         assert (tmp_path / "pickup" / f["file"]).stat().st_size > 1000
 
