@@ -1,9 +1,11 @@
 """Every experiment's quick summary equals the stored copy made before the simulator was unified.
 
 Golden numbers: ``tests/experiments/golden/<name>.json``, the numeric leaves of ``summary.json`` of
-``nanoctl reproduce <name> --quick --seed 0`` at commit 24fccfa (provenance inside each file; written by
-``golden/make_golden.py``). The comparison is exact: the refactoring keeps the arithmetic of every loop,
-so every figure must come out to the last bit.
+``nanoctl reproduce <name> --quick --seed 0`` (provenance and history inside each file; written by
+``golden/make_golden.py``): first made at 24fccfa and kept bit-identical through the one-simulator refactoring,
+regenerated at 80630ef where issue 13 changed results on purpose. The comparison is exact: a refactoring keeps
+the arithmetic of every loop, so every figure must come out to the last bit; a deliberate change of results
+regenerates the copy and says so in its history.
 """
 
 import importlib.util
@@ -31,7 +33,7 @@ def _same(a, b) -> bool:
 @pytest.mark.parametrize("name", _mg.NAMES, ids=_mg.NAMES)
 def test_quick_summary_equals_golden_copy(name, tmp_path):
     gold = json.loads((HERE / f"{name}.json").read_text())
-    assert gold["provenance"]["commit"] == "24fccfa"
+    assert gold["provenance"]["commit"] and gold["provenance"]["history"]
     run_experiment(name, tmp_path, quick=True, seed=0, progress=Progress(quiet=True))
     now = _mg.numeric_leaves(json.loads((tmp_path / name / "summary.json").read_text()))
     want = gold["values"]

@@ -39,10 +39,13 @@ def claim_exit() -> bool:
 
 
 def _force_exit(signum: int) -> None:
+    from nanoctl.experiments.executor import terminate_local_workers
     from nanoctl.experiments.registry import write_interrupted_summary
 
     if not claim_exit():
         return
+    with contextlib.suppress(Exception):
+        terminate_local_workers()  # forked trial workers: stop them, and their hold on our output pipes
 
     with contextlib.suppress(Exception):
         write_interrupted_summary()

@@ -27,7 +27,7 @@ from typing import Any, Protocol
 from nanoctl.errors import ConfigError
 
 __all__ = ["Executor", "SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "default_workers",
-           "map_local"]
+           "map_local", "terminate_local_workers"]
 
 
 class Executor(Protocol):
@@ -165,8 +165,14 @@ def map_local(fn: Callable[[Any], Any], items: Sequence[Any], *, workers: int | 
     ``NANOCTL_WORKERS=1`` (a sweep's tasks do: they are already spread over the cores), the process is
     daemonic, or fork is not available. Every item carries its own seed, so the results do not depend
     on the number of workers.
+
+    Interrupts: the workers ignore SIGINT (a terminal's Ctrl-C reaches the whole process group; this
+    process decides) and die with this process; an exception or KeyboardInterrupt here terminates them
+    at once (:func:`terminate_local_workers`), so nothing keeps running, or keeps the output pipes open,
+    after the command stopped.
     """
     import multiprocessing as mp
+    import queue
 
     global _FORKED
     items = list(items)
@@ -177,18 +183,57 @@ def map_local(fn: Callable[[Any], Any], items: Sequence[Any], *, workers: int | 
     w = min(w, len(items), default_workers())
     if w <= 1 or mp.current_process().daemon or "fork" not in mp.get_all_start_methods() or _FORKED is not None:
         return SerialExecutor().map(fn, items, on_done)
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     out: list[Any] = [None] * len(items)
+    done: queue.SimpleQueue = queue.SimpleQueue()
     _FORKED = (fn, items)
+    pool = mp.get_context("fork").Pool(w, initializer=_worker_init)
+    _POOLS.append(pool)
+    ok = False
     try:
-        with ProcessPoolExecutor(max_workers=w, mp_context=mp.get_context("fork")) as ex:
-            futs = {ex.submit(_call_forked, i): i for i in range(len(items))}
-            for f in as_completed(futs):
-                i = futs[f]
-                out[i] = f.result()
-                if on_done is not None:
-                    on_done(i, out[i])
+        for i in range(len(items)):
+            pool.apply_async(_call_forked, (i,), callback=lambda r, i=i: done.put((i, r, None)),
+                             error_callback=lambda e, i=i: done.put((i, None, e)))
+        for _ in range(len(items)):
+            i, r, err = done.get()  # interruptible: a signal's KeyboardInterrupt lands here
+            if err is not None:
+                raise err
+            out[i] = r
+            if on_done is not None:
+                on_done(i, r)
+        ok = True
     finally:
         _FORKED = None
+        _POOLS.remove(pool)
+        if ok:
+            pool.close()
+        else:
+            pool.terminate()
+        pool.join()
     return out
+
+
+_POOLS: list[Any] = []  # the live worker pools of map_local (for terminate_local_workers)
+
+
+def terminate_local_workers() -> None:
+    """Terminate the worker processes of every running :func:`map_local` (before ``os._exit``)."""
+    for pool in list(_POOLS):
+        try:
+            pool.terminate()
+        except Exception:  # noqa: BLE001 - best effort on the way out
+            pass
+
+
+def _worker_init() -> None:
+    """A forked worker: SIGINT is the parent's to handle, SIGTERM ends it, and it dies with the parent."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:  # Linux: SIGTERM when the parent dies (prctl PR_SET_PDEATHSIG = 1)
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass

@@ -69,21 +69,21 @@ WORKING = dict(mapping="filtered", lam=0.5, alpha_a=1.0, critic_rule="residual_g
 class ModelLearningSettings(StrictModel):
     """The model-learning critic (``nanoctl.control.model_learning_critic``; Q, R from ``state_feedback``)."""
 
-    gamma: float = Field(1.0, gt=0, le=1)
-    n_theta: int = Field(60, ge=4, le=1000)
-    n_omega: int = Field(41, ge=3, le=1000)
-    omega_max: float = Field(8.0, gt=0)  # [rad/s]
-    n_u_sweep: int = Field(7, ge=3, le=1001)
-    n_u_act: int = Field(41, ge=3, le=10001)
-    max_sweeps: int = Field(4, ge=0, le=10000)
-    eval_sweeps: int = Field(8, ge=0, le=10000)
-    sweep_tol: float = Field(3e-2, gt=0)
-    model_tol: float = Field(3e-3, ge=0)
+    gamma: float = Field(1.0, gt=0, le=1)  # [-], discount of the critic's Bellman sweeps (1: the undiscounted cost charged)
+    n_theta: int = Field(60, ge=4, le=1000)  # [-], critic grid nodes over the wrapped angle [-pi, pi)
+    n_omega: int = Field(41, ge=3, le=1000)  # [-], critic grid nodes over [-omega_max, omega_max]
+    omega_max: float = Field(8.0, gt=0)  # [rad/s], half-width of the critic grid in omega
+    n_u_sweep: int = Field(7, ge=3, le=1001)  # [-], action candidates per grid node in a Bellman sweep
+    n_u_act: int = Field(41, ge=3, le=10001)  # [-], action candidates of the applied action
+    max_sweeps: int = Field(4, ge=0, le=10000)  # [-], Bellman sweeps per sample at most
+    eval_sweeps: int = Field(8, ge=0, le=10000)  # [-], policy-evaluation sweeps after each Bellman sweep
+    sweep_tol: float = Field(3e-2, gt=0)  # [-], stop sweeping when span(V_new - V_old) is below this
+    model_tol: float = Field(3e-3, ge=0)  # [-], a settled critic is swept again once a model weight moved by this (relative)
     input_gain_guess: float = Field(0.5, gt=0)  # [rad/s^2 per N m], true 3/(4 m l^2) = 1
-    rls_p0: float = Field(100.0, gt=0)
-    observer_gain: float = Field(0.6, gt=0, le=2)
+    rls_p0: float = Field(100.0, gt=0)  # [-], initial RLS covariance (identity times this)
+    observer_gain: float = Field(0.6, gt=0, le=2)  # [-], L of the output-feedback velocity correction
     search_range: float = Field(20.0, gt=0)  # [N m], the action's range when there is no torque bound
-    critic_on: bool = True
+    critic_on: bool = True  # False: the critic_off ablation (action from Q theta(k+1)^2 instead of V)
 
 
 class Config(StrictModel):
