@@ -13,7 +13,7 @@ from pathlib import Path
 
 NAMES = ("pickup", "pushing", "pushing_rl", "pendulum", "two_link")
 # not results: the resolved configuration, the package version and wall-clock timings
-SKIP_TOP = {"config", "version", "wall_time_s", "elapsed_s", "timing", "quick", "seed"}
+SKIP_TOP = {"config", "version", "wall_time_s", "wall_s", "elapsed_s", "timing", "quick", "seed"}
 
 
 def numeric_leaves(summary: dict) -> dict[str, object]:
