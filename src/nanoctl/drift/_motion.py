@@ -67,7 +67,8 @@ class BlockField:
 def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: BlockLayout, *,
                  offset: tuple[int, int] = (0, 0), n_candidates: int = 4, min_overlap: float = 0.5,
                  normalised: bool = True, workers: int = 1, prev_spectra: NDArray[np.complex64] | None = None,
-                 cur_spectra: NDArray[np.complex64] | None = None) -> BlockField:
+                 cur_spectra: NDArray[np.complex64] | None = None,
+                 prev_offset: tuple[int, int] = (0, 0)) -> BlockField:
     """Motion vector of every block between two (gradient) images, Eqs. (6)-(11), paper 2, batched.
 
     Parameters
@@ -87,8 +88,10 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
     workers : int
         Threads for ``scipy.fft``.
     prev_spectra : ndarray of complex64, optional
-        The previous frame's block spectra at the unmoved windows. Used when the offset leaves every
-        window where it was; saves one batched FFT.
+        The previous frame's block spectra at the windows of ``prev_offset``. Used when ``offset`` is
+        ``prev_offset`` or leaves every window unmoved (and ``prev_offset`` is 0); saves one batched FFT.
+    prev_offset : (int, int)  [px]
+        The offset ``prev_spectra`` were computed at.
     cur_spectra : ndarray of complex64, optional
         The current frame's block spectra (its windows never move); saves one batched FFT.
 
@@ -103,7 +106,9 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
     pc0 = np.clip(layout.ext_c0 - int(offset[1]), 0, C - Bx).astype(np.int64)
     offs = np.stack([layout.ext_r0 - pr0, layout.ext_c0 - pc0], axis=1)
     nh = Bx // 2 + 1
-    cached = prev_spectra is not None and not np.any(offs) and prev_spectra.shape == (nb, By, nh)
+    same = (int(prev_offset[0]), int(prev_offset[1])) == (int(offset[0]), int(offset[1]))
+    unmoved = not np.any(offs) and not any(prev_offset)
+    cached = prev_spectra is not None and (same or unmoved) and prev_spectra.shape == (nb, By, nh)
     known = cur_spectra is not None and cur_spectra.shape == (nb, By, nh)
     Fprev = prev_spectra if cached else np.empty((nb, By, nh), dtype=np.complex64)
     Fcur = cur_spectra if known else np.empty((nb, By, nh), dtype=np.complex64)

@@ -259,14 +259,25 @@ def _pair_from_gradients(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: 
 
 def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams,
                prev_spectra: NDArray[np.complex64] | None = None,
-               cur_spectra: NDArray[np.complex64] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
-    """The pair result and the current frame's block spectra (the previous frame's of the next pair)."""
+               cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
+               prev_offset: tuple[int, int] = (0, 0), fields: list | None = None
+               ) -> tuple[PairResult, NDArray[np.complex64]]:
+    """The pair result and the current frame's block spectra (the previous frame's of the next pair).
+
+    ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
+    ``prev_spectra`` are the previous frame's block spectra at the windows of ``prev_offset``. The block
+    field is appended to ``fields`` when given (its previous-frame spectra can be reused).
+    """
     coarse = (0, 0)
-    if p.coarse:
+    if offset is not None:
+        coarse = (int(offset[0]), int(offset[1]))
+    elif p.coarse:
         coarse, _, _ = whole_image_shift(ga, gb, min_overlap=0.25)
     bf = block_motion(ga, gb, lay, offset=coarse, n_candidates=p.n_candidates, min_overlap=p.min_overlap,
                       normalised=p.normalised_mse, prev_spectra=prev_spectra,
-                      cur_spectra=cur_spectra)
+                      cur_spectra=cur_spectra, prev_offset=prev_offset)
+    if fields is not None:
+        fields.append(bf)
     usable = np.isfinite(bf.vectors[:, 0]) & (bf.peak_ratio >= p.min_peak_ratio)
     v = np.where(usable[:, None], bf.vectors, np.nan)
     if p.rejection == "threshold":
@@ -487,7 +498,7 @@ class _Linker:
         self.heights: dict[int, NDArray[np.float64]] = {}
         self.grads: dict[int, NDArray[np.float32]] = {}
         self.smooth: dict[int, NDArray[np.float32]] = {}
-        self.spectra: dict[int, NDArray[np.complex64]] = {}
+        self.spectra: dict[int, dict[tuple[int, int], NDArray[np.complex64]]] = {}  # per frame and window offset
         self.key = -1
         self.key_ref: tuple[int, float] | None = None  # inliers and quality of the keyframe's first match
         self.keys: list[int] = []
@@ -498,12 +509,30 @@ class _Linker:
         self.ref: list[int] = []
         self.pairs: list = []
 
+    def _hint(self, i: int, k: int) -> tuple[int, int] | None:
+        """The window offset for measuring ``k`` against ``i`` predicted from the previous frame's provisional
+        drift, on a grid of ``B_y / 16`` x ``B_x / 16`` px (so the reference's spectra at that offset are reused
+        while the drift stays in a cell); None (coarse stage) without a prediction or without the coarse stage."""
+        if not self.p.coarse:
+            return None
+        d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
+        if not np.all(np.isfinite(d)):
+            return None
+        qy, qx = (max(1, s // 16) for s in self.lay.search)
+        return int(qy * np.round(d[0] / qy)), int(qx * np.round(d[1] / qx))
+
     def _measure(self, i: int, j: int) -> PairResult:
         p = self.p
         self.attempts.append((i, j))
-        r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=self.spectra.get(i),
-                           cur_spectra=self.spectra.get(j))
-        self.spectra[j] = cs
+        hint = self._hint(i, j)
+        r = None
+        if hint is not None:
+            # Deviation (speed, beyond the paper): the coarse stage runs only when the predicted offset fails
+            r = self._block_pair(i, j, hint)
+            if not r.valid or r.n_used < self._strong():
+                r = None
+        if r is None:
+            r = self._block_pair(i, j, None)
         if not r.valid and p.retry_smooth_px > 0:
             p2 = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
             for n in (i, j):
@@ -517,6 +546,22 @@ class _Linker:
             self.linked.update((i, j))
         return r
 
+    def _block_pair(self, i: int, j: int, offset: tuple[int, int] | None) -> PairResult:
+        """One measurement of ``j`` against ``i``, reusing and keeping the block spectra of both frames."""
+        fields: list = []
+        cached = self.spectra.get(i, {})
+        po = offset if offset is not None and offset in cached else (0, 0)
+        p = self.p if not (i == j - 1 and i != self.key) else self.p_neighbour
+        r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=cached.get(po),
+                           cur_spectra=self.spectra.get(j, {}).get((0, 0)), offset=offset, prev_offset=po,
+                           fields=fields)
+        self.spectra.setdefault(j, {})[(0, 0)] = cs
+        bf = fields[0]
+        off = (int(r.coarse[0]), int(r.coarse[1]))
+        if off not in cached and len(cached) < 4:
+            self.spectra.setdefault(i, {})[off] = bf.prev_spectra
+        return r
+
     def add(self, frame: ArrayLike) -> int:
         """Measure one more frame; returns its index."""
         k = self.K
@@ -524,6 +569,9 @@ class _Linker:
         if self.p is None:
             g = _grad(h, self.p0)
             self.lay, self.p = prepare(g.shape, self.p0)
+            # Deviation (speed): the neighbour measurement (a small step) skips the residual iteration of the
+            # sub-pixel step; the keyframe measurement keeps it
+            self.p_neighbour = dataclasses.replace(self.p, refine_iterations=0)
             self.shape = h.shape
         else:
             g = _grad(h, self.p)
@@ -544,6 +592,8 @@ class _Linker:
         rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
         found = [(self.key, rk)] if rk.valid else []
         rp = None
+        # the previous frame's measurement stays even when the keyframe matches well: dropping it (one edge per
+        # frame) made the noisy Si(7x7) sequence 0.001 px worse than its limit in tests/drift
         if k - 1 != self.key:
             rp = self._measure(k - 1, k)
             if rp.valid:
