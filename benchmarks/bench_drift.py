@@ -81,29 +81,31 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     p = EstimatorParams()
     with threadpool_limits(1):
         main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "w"), "--quiet"])  # warm-up
-        runs = []
-        for _ in range(2):
-            t0 = time.perf_counter()
+        runs, cpu = [], []
+        for _ in range(3):
+            t0, c0 = time.perf_counter(), time.process_time()
             assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
-            t2 = time.perf_counter() - t0
-            t0 = time.perf_counter()
+            t2, c2 = time.perf_counter() - t0, time.process_time() - c0
+            t0, c0 = time.perf_counter(), time.process_time()
             assert main(["drift", "estimate", str(tmp_path / "s40.npy"), "--out", str(tmp_path / "o40"),
                          "--quiet"]) == 0
-            t40 = time.perf_counter() - t0
+            t40, c40 = time.perf_counter() - t0, time.process_time() - c0
             runs.append((t40 - t2) / 38)
+            cpu.append((c40 - c2) / 38)
         g = [_grad(f, p) for f in seq512.frames]
         lay, _ = prepare(g[0].shape, p)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(1, 40):
             _skimage_blocks(lay, g[k - 1], g[k], 20)
-        sk = (time.perf_counter() - t0) / 39
-    ours = min(runs)
+        sk, skc = (time.perf_counter() - t0) / 39, (time.process_time() - c0) / 39
+    ours, ours_cpu = min(runs), min(cpu)
     rows = (tmp_path / "o40" / "drift.csv").read_text().splitlines()[1:]
     est = np.array([[float(r.split(",")[3]), float(r.split(",")[2])] for r in rows])
     err = np.abs(est - seq512.drift_px).max()
     print(f"\nCLI per extra 512 x 512 frame: {1e3 * ours:.1f} ms (runs {[round(1e3 * x, 1) for x in runs]}); "
           f"per-block skimage loop (upsample 20) over the same pairs: {1e3 * sk:.1f} ms per frame; "
-          f"ratio {sk / ours:.2f}x; cumulative error max {err:.3f} px")
+          f"ratio {sk / ours:.2f}x; CPU time per frame: ours {1e3 * ours_cpu:.1f} ms, skimage loop {1e3 * skc:.1f} ms, "
+          f"ratio {skc / ours_cpu:.2f}x; cumulative error max {err:.3f} px")
     assert err < 0.1
 
 

@@ -365,7 +365,7 @@ def read_file(path: str | Path, *, channel: str | None = None, timeout_s: float 
         arr = arr[None]
     if arr.ndim != 3 or arr.shape[0] == 0:
         raise InputError(f"{path}: expected a 2-D frame or a (frames, rows, columns) stack, got shape {arr.shape}.")
-    return arr.astype(np.float64), px, t, ch, unit, notes
+    return arr.astype(np.float64, copy=False), px, t, ch, unit, notes
 
 
 def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = None,
@@ -409,7 +409,7 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
         times.append(t)
         pxs.append(px)
         notes += [f"{Path(p).name}: {x}" for x in n]
-    stack = np.concatenate(frames, axis=0)
+    stack = frames[0] if len(frames) == 1 else np.concatenate(frames, axis=0)  # one file: no copy
     if stack.shape[0] < 2:
         raise InputError(f"{paths[0]}: only one frame; drift needs a multi-frame file or several files.")
     # pixel size
