@@ -173,3 +173,35 @@ def test_heavy_manipulation_30_percent_unchanged(name, afm_dir):
     assert r.valid.all()  # every frame gets a number
     err = np.linalg.norm(r.drift - truth, axis=1)
     assert err.max() <= 0.1, err
+
+
+def cropped_sequence(img, *, n=12, seed=2, step=1.5):
+    """Frames cut from a fixed window of ``img`` moved by exact Fourier shifts: new content enters at the edges.
+
+    The window leaves a margin of 1/8 of each side, more than the walk ever reaches, so what the periodic
+    Fourier shift wraps around never enters the window (the frames are not circular shifts of each other).
+    """
+    rng = np.random.default_rng(seed)
+    steps = rng.uniform(-step, step, (n, 2))
+    steps[0] = 0
+    truth = np.cumsum(steps, axis=0)
+    my, mx = img.shape[0] // 8, img.shape[1] // 8
+    assert np.abs(truth[:, 0]).max() < my - 2 and np.abs(truth[:, 1]).max() < mx - 2
+    F = np.fft.fft2(img)
+    frames = [np.fft.ifft2(fourier_shift(F, t)).real[my:-my, mx:-mx] for t in truth]
+    return np.array(frames), truth
+
+
+def test_cropped_shifts_cumulative_error(real_image):
+    frames, truth = cropped_sequence(real_image)
+    r = estimate_sequence(frames)
+    assert r.valid.all()
+    ours = np.linalg.norm(r.drift - truth, axis=1)
+    ref = np.linalg.norm(_skimage_each_against_first(frames) - truth, axis=1)
+    print(f"\ncropped, ours mean {ours.mean():.3f} max {ours.max():.3f}; skimage mean {ref.mean():.3f} "
+          f"max {ref.max():.3f} px")
+    # the issue's goal on sequences whose edges bring new content: <= 0.05 px mean and <= 0.1 px max; measured
+    # (2026-12-16) ours 0.001-0.002 px mean on all four images, scikit-image's whole-image correlation
+    # 0.019-0.52 px mean (the content entering at the edges pulls it)
+    assert ours.mean() <= 0.05 and ours.max() <= 0.1, (ours, ref)
+    assert ours.mean() <= ref.mean(), (ours, ref)
