@@ -75,7 +75,7 @@ def test_out_naming_a_file_one_line(real_seq, tmp_path, capsys):
     for cmd in ("estimate", "correct"):
         rc = main(["drift", cmd, str(p), "--out", str(f)])
         err = _err(capsys)
-        assert rc == 2 and len(err) == 1 and "names an existing file" in err[0], err
+        assert rc == 2 and len(err) == 1 and "an existing file" in err[0], err
     assert f.read_text() == "x"
 
 

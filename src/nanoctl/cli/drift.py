@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nanoctl.cli._output import check_out_dir, make_out_dir, remove_if_new
 from nanoctl.errors import InputError
 
 __all__ = ["register", "CSV_COLUMNS"]
@@ -81,7 +82,6 @@ def _rows(drift_px, t, px, n_used, n_rej, quality, residual):
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[str]]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
@@ -126,19 +126,6 @@ def _drift_figure(t, drift_px, px, path: Path) -> None:
     a.legend()
     a.grid(alpha=0.3)
     save_figure(fig, path)
-
-
-def _out_dir(text: str, option: str = "--out") -> Path:
-    """The output folder: refused (one line) when it names an existing file or cannot be created; not created here."""
-    out = Path(text)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{option} {out}: names an existing file; give a folder (it is created when missing).")
-    parent = next((q for q in [out, *out.parents] if q.exists()), None)
-    if parent is not None and not parent.is_dir():
-        raise InputError(f"{option} {out}: {parent} is a file, not a folder.")
-    if parent is not None and not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"{option} {out}: {parent} is not writable.")
-    return out
 
 
 def _estimate(args: argparse.Namespace):
@@ -188,7 +175,7 @@ def _summary(args, stack, res, out: Path, what: str) -> None:
 def _cmd_estimate(args: argparse.Namespace) -> int:
     from nanoctl.drift.correct import correct_stack
 
-    out = _out_dir(args.out)
+    out = check_out_dir(args.out)
     stack, res = _estimate(args)
     k = args.vector_frame
     if k is None:
@@ -200,7 +187,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     reg = correct_stack(stack.frames, res.drift, reference=origin, pad="nan") if args.registered and res.origin >= 0 \
         else None
     # everything is computed and checked: now write
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     _write_drift(out, stack, res)
     if k is not None:
         _vector_figure(res.pairs[k], stack.frames.shape[1:], out / "vectors.png", f"frame {k}")
@@ -214,13 +201,13 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
 def _cmd_correct(args: argparse.Namespace) -> int:
     from nanoctl.drift.correct import correct_stack
 
-    out = _out_dir(args.out)
+    out = check_out_dir(args.out)
     stack, res = _estimate(args)
     if res.origin < 0:
         raise InputError(f"{args.inputs[0]}: no frame pair could be measured; nothing to correct.")
     ref = res.origin if args.reference is None else args.reference
     corrected = correct_stack(stack.frames, res.drift, reference=ref, pad="nan" if args.pad == "nan" else "crop")
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     _write_tiff(out / "corrected.tif", corrected)
     _write_drift(out, stack, res)
     if not args.quiet:
@@ -297,7 +284,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
     from nanoctl.experiments.plotting import new_figure, save_figure
 
     path = Path(args.drift_csv)
-    out = _out_dir(args.out)
+    out = check_out_dir(args.out)
     data = _read_drift_csv(path)
     unit = "nm"
     dx, dy = data["dx_nm"], data["dy_nm"]
@@ -327,6 +314,7 @@ def _cmd_predict(args: argparse.Namespace) -> int:
         for name in preds:
             r += [_fmt(preds[name][k, 0] / scale), _fmt(preds[name][k, 1] / scale)]
         rows.append(r)
+    make_out_dir(out)
     _write_csv(out / "predictions.csv", header, rows)
     # summary (errors from the 21st measurement on: after the NN's offline training)
     start = min(20, t.size - 1)
@@ -388,30 +376,53 @@ def _scan_files(folder: Path) -> list[Path]:
 
 
 def _cmd_watch(args: argparse.Namespace) -> int:
-    from nanoctl.drift.estimate import TrackerState, track
-    from nanoctl.drift.io import read_file
-    from nanoctl.drift.predictor import NNPredictor
-
     folder = Path(args.folder)
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder.")
     out_csv = Path(args.csv) if args.csv else folder / "drift_watch.csv"
     if out_csv.is_dir():
         raise InputError(f"--csv {out_csv}: names a folder; give a file name.")
-    _out_dir(str(out_csv.parent), "--csv")
+    if len(os.fsencode(out_csv.name)) > 255:
+        raise InputError(f"--csv {str(out_csv)[:40]}...: the file name is too long (at most 255 bytes).")
+    check_out_dir(out_csv.parent, option="--csv")
+    if not (np.isfinite(args.poll_s) and args.poll_s > 0):
+        raise InputError(f"--poll-s must be a number of seconds > 0, got {args.poll_s}.")
     corrected = out_csv.parent / "corrected.tif" if args.corrected else None
     px_opt = _pixel_size(args.pixel_size_nm)
     params = _params(args)
-    state = TrackerState()
-    seen: set[Path] = set()
-    times, drifts = [], []
-    predictor = NNPredictor()
     header = CSV_COLUMNS + ["next_dx_nm", "next_dy_nm", "source"]
-    out_csv.parent.mkdir(parents=True, exist_ok=True)
+    created = make_out_dir(out_csv.parent, option="--csv")
+    existed = out_csv.exists()
     with open(out_csv, "w", newline="") as fh:
         csv.writer(fh).writerow(header)
     if corrected is not None and corrected.exists():
         corrected.unlink()  # a new run: the pages are appended as the frames arrive
+    try:
+        return _watch_loop(args, folder, out_csv, corrected, px_opt, params, header)
+    except InputError:
+        if not existed and _csv_rows(out_csv) == 0:  # refused before any frame: nothing stays written
+            out_csv.unlink(missing_ok=True)
+            remove_if_new(created)
+        raise
+
+
+def _csv_rows(path: Path) -> int:
+    try:
+        with open(path) as fh:
+            return sum(1 for _ in fh) - 1
+    except OSError:
+        return 0
+
+
+def _watch_loop(args, folder: Path, out_csv: Path, corrected: Path | None, px_opt, params, header) -> int:
+    from nanoctl.drift.estimate import TrackerState, track
+    from nanoctl.drift.io import read_file
+    from nanoctl.drift.predictor import NNPredictor
+
+    state = TrackerState()
+    seen: set[Path] = set()
+    times, drifts = [], []
+    predictor = NNPredictor()
     t0 = None
     while True:
         skip = {out_csv.resolve()} | ({corrected.resolve()} if corrected is not None else set())

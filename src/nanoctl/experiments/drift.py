@@ -82,7 +82,7 @@ class RealCfg(StrictModel):
     max_frames: int = Field(64, ge=2, le=100000)
     closure_k: int = Field(5, ge=2, le=100000)
     texture_frames: int = Field(12, ge=3, le=1000)  # real-image-derived sequences: frames of exact Fourier shifts
-    texture_images: list[str] = Field(default_factory=lambda: list(TEXTURE_IMAGES))
+    texture_images: list[Literal[tuple(TEXTURE_IMAGES)]] = Field(default_factory=lambda: list(TEXTURE_IMAGES))
 
 
 class PredictionCfg(StrictModel):
