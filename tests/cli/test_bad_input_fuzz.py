@@ -288,3 +288,65 @@ def test_generated_set_for_an_experiment_not_run_is_refused(other, run):
     section = other in registry.load(run).Config.model_fields
     assert_refused(["reproduce", run, "--out", "o", "--set", f"{other}.x=1"],
                    match="unknown configuration key 'drift.x'" if section else "not being run")
+
+
+# ------------------------------------------------------------------ drift commands (issue 10), explicitly
+def _npy_bytes() -> bytes:
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.save(buf, np.random.default_rng(0).normal(size=(3, 64, 64)))
+    return buf.getvalue()
+
+
+def _tif_bytes() -> bytes:
+    import numpy as np
+    import tifffile
+
+    buf = io.BytesIO()
+    tifffile.imwrite(buf, np.random.default_rng(0).normal(size=(3, 64, 64)).astype(np.float32), photometric="minisblack")
+    return buf.getvalue()
+
+
+_RANDOM = bytes(range(256)) * 8 + b"\x00\xff" * 512  # not any AFM format
+NPY = {"s.npy": _npy_bytes()}
+TIF = {"s.tif": _tif_bytes()}
+DRIFT_CASES = [
+    (["drift", cmd, "s.npy", "--out", out], NPY, m)
+    for cmd in ("estimate", "correct")
+    for out, m in (("a_file", "existing file"), ("a_file/sub", "is a file"), ("/proc/x", "/proc"),
+                   (LONG, "too long"), ("", "empty"))
+] + [
+    (["drift", "estimate", "s.npy", "--out", "o", "--vector-frame", v], NPY, "--vector-frame") for v in ("0", "3", "-1")
+] + [
+    (["drift", "estimate", "s.npy", "--out", "o", "--vector-frame", "x"], NPY, "invalid int"),
+    (["drift", "estimate", "s.npy", "--out", "o", "--channel", "NOPE"], NPY, "one channel only"),
+    (["drift", "correct", "s.tif", "--out", "o", "--channel", "NOPE"], TIF, "one channel only"),
+    (["drift", "estimate", "r.spm", "--out", "o"], {"r.spm": _RANDOM}, "r.spm"),
+    (["drift", "correct", "t.001", "--out", "o"], {"t.001": b"just some text\nnot a Bruker file\n" * 20}, "t.001"),
+    (["drift", "watch", ".", "--once", "--poll-s", "-1"], NPY, "--poll-s"),
+    (["drift", "watch", ".", "--poll-s", "nan"], NPY, "--poll-s"),
+    (["drift", "watch", ".", "--once", "--csv", "a_file/x.csv"], NPY, "existing file"),
+    (["drift", "watch", ".", "--once", "--csv", "/proc/x/d.csv"], NPY, "/proc"),
+    (["drift", "watch", ".", "--once", "--csv", LONG + ".csv"], NPY, "too long"),
+    (["drift", "watch", ".", "--once"], {"r.spm": _RANDOM}, "r.spm"),
+    (["drift", "watch", ".", "--once", "--channel", "NOPE"], NPY, "one channel only"),
+]
+
+
+@pytest.mark.parametrize("argv, files, match", DRIFT_CASES, ids=[f"{i}-{' '.join(c[0])[:50]}"
+                                                                   for i, c in enumerate(DRIFT_CASES)])
+def test_drift_cases_refused(argv, files, match):
+    assert_refused(argv, files, match)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into a read-only folder")
+@pytest.mark.parametrize("cmd", ["estimate", "correct"])
+def test_drift_unwritable_out(tmp_path, cmd):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        assert_refused(["drift", cmd, str(ro / "s.npy"), "--out", str(ro / "x")], match="not writable")
+    finally:
+        ro.chmod(0o755)

@@ -380,10 +380,10 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     if not folder.is_dir():
         raise InputError(f"{folder}: not a folder.")
     out_csv = Path(args.csv) if args.csv else folder / "drift_watch.csv"
-    if out_csv.is_dir():
-        raise InputError(f"--csv {out_csv}: names a folder; give a file name.")
     if len(os.fsencode(out_csv.name)) > 255:
         raise InputError(f"--csv {str(out_csv)[:40]}...: the file name is too long (at most 255 bytes).")
+    if out_csv.is_dir():
+        raise InputError(f"--csv {out_csv}: names a folder; give a file name.")
     check_out_dir(out_csv.parent, option="--csv")
     if not (np.isfinite(args.poll_s) and args.poll_s > 0):
         raise InputError(f"--poll-s must be a number of seconds > 0, got {args.poll_s}.")
