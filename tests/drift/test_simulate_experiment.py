@@ -48,4 +48,8 @@ def test_experiment_quick(tmp_path):
     assert len(s["claims"]) >= 4
     for f in s["figures"]:
         assert (tmp_path / "drift" / f["file"]).is_file()
+    # issue 12: no nan cell in the estimation table ("-" where there is no number or no timing)
+    est_rows = s["tables"][0]["rows"]
+    assert not [r for r in est_rows for x in r if isinstance(x, float) and not np.isfinite(x)]
+    assert any(r[1] == "ours_height" and r[-1] == "-" for r in est_rows)
     json.loads((tmp_path / "drift" / "summary.json").read_text())

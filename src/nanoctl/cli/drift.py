@@ -88,16 +88,18 @@ def _write_csv(path: Path, header: list[str], rows: list[list[str]]) -> None:
         w.writerows(rows)
 
 
-def _vector_figure(pair, shape, path: Path, title: str) -> None:
+def _vector_figure(pair, img, path: Path, title: str) -> None:
     from nanoctl.experiments.plotting import new_figure, save_figure
 
     fig, ax = new_figure(1, 2, width=8.0, height=3.8)
     c = pair.centres
     v = pair.vectors
     ok = np.isfinite(v[:, 0])
+    shape = img.shape
     for a, mask, name in ((ax[0, 0], ok, "before rejection"), (ax[0, 1], pair.inliers, "after rejection")):
+        a.imshow(img, cmap="gray", extent=(-0.5, shape[1] - 0.5, shape[0] - 0.5, -0.5), interpolation="nearest")
         a.quiver(c[mask, 1], c[mask, 0], v[mask, 1], v[mask, 0], angles="xy", scale_units="xy", scale=0.25,
-                 color="C0")
+                 color="C1")
         bad = ok & ~mask
         if np.any(bad):
             a.plot(c[bad, 1], c[bad, 0], "x", color="C3", label="rejected")
@@ -190,7 +192,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     make_out_dir(out)
     _write_drift(out, stack, res)
     if k is not None:
-        _vector_figure(res.pairs[k], stack.frames.shape[1:], out / "vectors.png", f"frame {k}")
+        _vector_figure(res.pairs[k], stack.frames[k], out / "vectors.png", f"frame {k}")
     if reg is not None:
         np.save(out / "registered.npy", reg.astype(np.float64))
         _write_tiff(out / "registered.tif", reg)

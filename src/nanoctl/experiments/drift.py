@@ -184,6 +184,15 @@ def _estimation(cfg: EstimationCfg, rng_seq, out: Path, progress) -> tuple[dict,
         for name, rng in zip(cfg.scenarios, rng_seq):
             seq = _scenario(rng, cfg, name)
             res: dict[str, Any] = {}
+            if not timing:
+                # warm-up, untimed: the first call compiles the kernels (seconds), which is not time per frame
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    for method in METHODS:
+                        if method in ("ours", "paper"):
+                            estimate_sequence(seq.frames[:3], EstimatorParams() if method == "ours" else PAPER_PARAMS)
+                        else:
+                            _references(seq.frames[:3], method)
             for method in METHODS:
                 t0 = time.perf_counter()
                 if method in ("ours", "paper"):
@@ -192,9 +201,9 @@ def _estimation(cfg: EstimationCfg, rng_seq, out: Path, progress) -> tuple[dict,
                         r = estimate_sequence(seq.frames, EstimatorParams() if method == "ours" else PAPER_PARAMS)
                     est = r.drift
                     if method == "ours":
-                        fields.setdefault("fig7", (name, r))
+                        fields.setdefault("fig7", (name, r, seq.frames))
                         if name == "pushed":
-                            fields["fig7"] = (name, r)
+                            fields["fig7"] = (name, r, seq.frames)
                 else:
                     est = _references(seq.frames, method)
                 dt = (time.perf_counter() - t0) / (seq.frames.shape[0] - 1)
@@ -433,7 +442,7 @@ def _prediction(cfg: PredictionCfg, rng: np.random.Generator, progress) -> dict[
 # ------------------------------------------------------------------ figures
 
 
-def _fig7(out: Path, name: str, r) -> str:
+def _fig7(out: Path, name: str, r, frames: np.ndarray) -> str:
     from nanoctl.experiments.plotting import new_figure, save_figure
 
     k = max(range(1, len(r.pairs)), key=lambda i: (r.pairs[i].n_rejected if r.pairs[i] else -1))
@@ -441,10 +450,18 @@ def _fig7(out: Path, name: str, r) -> str:
     fig, ax = new_figure(1, 2, width=8.0, height=3.8)
     c, v = pr.centres, pr.vectors
     ok = np.isfinite(v[:, 0])
+    img = frames[k]
+    R, C = img.shape
     for a, mask, title in ((ax[0, 0], ok, "(a) before noise cancellation"), (ax[0, 1], pr.inliers, "(b) after")):
-        a.quiver(c[mask, 1], c[mask, 0], v[mask, 1], v[mask, 0], angles="xy", scale_units="xy", scale=0.2)
-        a.set_xlim(0, r.params.block[1] * (c[:, 1].max() // r.params.block[1] + 1.5))
-        a.set_ylim(c[:, 0].max() + r.params.block[0], 0)
+        # the frame under its vectors (Fig. 7, paper 2 draws them over the image)
+        a.imshow(img, cmap="gray", extent=(-0.5, C - 0.5, R - 0.5, -0.5), interpolation="nearest")
+        a.quiver(c[mask, 1], c[mask, 0], v[mask, 1], v[mask, 0], angles="xy", scale_units="xy", scale=0.2,
+                 color="C1", width=0.006)
+        bad = ok & ~mask
+        if np.any(bad):
+            a.plot(c[bad, 1], c[bad, 0], "x", color="C3", ms=5)
+        a.set_xlim(-0.5, C - 0.5)
+        a.set_ylim(R - 0.5, -0.5)
         a.set_aspect("equal")
         a.set_xlabel("column [px]")
         a.set_ylabel("row [px]")
@@ -530,7 +547,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     figures = []
     if "fig7" in f:
         figures.append({"file": _fig7(out, *f["fig7"]), "caption": "Block motion vectors before and after "
-                        "rejection on a simulated frame pair with pushed particles (Fig. 7, paper 2)."})
+                        "rejection on a simulated frame pair with pushed particles, drawn over the frame; x: rejected "
+                        "blocks (Fig. 7, paper 2)."})
     if fig9 is not None:
         figures.append({"file": _fig9(out, fig9), "caption": f"Real data ({fig9[0]}): reference frame, drifted "
                         "frame, and the drifted frame compensated by our measured drift (Fig. 9, paper 2)."})
@@ -543,9 +561,13 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     rows = []
     for sc, res in est.items():
         for m, e in res.items():
-            rows.append([sc, m, e["mean_error_px"], e["max_error_px"], e["final_error_px"],
-                         e["frames_without_number"], 1e3 * e["seconds_per_frame"]])
-    tables = [{"title": "Drift estimation on simulated sequences (errors in px; frame to frame and cumulative)",
+            ms = e["seconds_per_frame"]
+            rows.append([sc, m] + [x if x is not None else "-" for x in
+                                   (e["mean_error_px"], e["max_error_px"], e["final_error_px"])]
+                        + [e["frames_without_number"], 1e3 * ms if np.isfinite(ms) else "-"])
+    tables = [{"title": "Drift estimation on simulated sequences (errors in px; frame to frame and cumulative; "
+                        "ms per frame after an untimed warm-up call that compiles the kernels; '-': no frame with a "
+                        "number, or not timed)",
                "columns": ["scenario", "method", "mean", "max", "final", "frames without number", "ms per frame"],
                "rows": rows}]
     prow = [[m, v["mean_error_nm"], v["peak_error_nm"], v["mean_error_vs_truth_nm"], v["peak_error_vs_truth_nm"]]
