@@ -314,13 +314,27 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             # the windows are static while the content moves, which pulls a windowed correlation peak towards
             # zero by a few percent of the residual shift; so move the previous frame by the estimate (exact
             # Fourier shift) and measure what is left in the current frame's windows, which is then near zero
-            ry, rx = residual_shift(ga, gb, lay, inl, (float(shift[0]), float(shift[1])), upsample=p.upsample,
+            ry, rx = residual_shift(ga, gb, lay, _thinned(inl, lay, need), (float(shift[0]), float(shift[1])),
+                                    upsample=p.upsample,
                                     cur_spectra=bf.cur_spectra)
             shift = shift + np.array([ry, rx])
     else:
         shift = mean
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, n_blank, quality, coarse, bf.vectors, inl,
                       lay.centres), bf.cur_spectra
+
+
+def _thinned(inl: NDArray[np.bool_], lay: BlockLayout, need: int) -> NDArray[np.bool_]:
+    """The inlier blocks of every other row and column of the block grid, when there are at least 32 inliers.
+
+    Deviation (speed, beyond the paper): the residual iteration measures a near-zero shift; extended blocks of
+    twice the block size overlap by half, so every other one in each direction still covers the image, at a
+    quarter of the FFTs.
+    """
+    if inl.sum() < 32:
+        return inl
+    sub = inl & ((lay.core_r0 // lay.block[0]) % 2 == 0) & ((lay.core_c0 // lay.block[1]) % 2 == 0)
+    return sub if sub.sum() >= max(need, int(inl.sum()) // 8) else inl
 
 
 def estimate_pair(prev: ArrayLike, cur: ArrayLike, params: EstimatorParams | None = None) -> PairResult:
