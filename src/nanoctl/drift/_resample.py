@@ -22,7 +22,8 @@ __all__ = ["fourier_shift_image", "block_mean", "downsample"]
 _RAMP_CACHE: dict[tuple[int, int], tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
 
-def fourier_shift_image(img: NDArray[np.float32], sy: float, sx: float, *, workers: int = 1) -> NDArray[np.float32]:
+def fourier_shift_image(img: NDArray[np.float32], sy: float, sx: float, *, workers: int = 1,
+                        spectrum: NDArray[np.complex64] | None = None) -> NDArray[np.float32]:
     """``out(y, x) = img(y - s_y, x - s_x)`` by the shift theorem (periodic image; features move by ``+s``).
 
     Parameters
@@ -31,6 +32,8 @@ def fourier_shift_image(img: NDArray[np.float32], sy: float, sx: float, *, worke
     sy, sx : float  [px]
     workers : int
         Threads for ``scipy.fft``.
+    spectrum : ndarray of complex64, optional
+        ``scipy.fft.rfft2(img)``, when already known (a keyframe shifted for many frames); not modified.
 
     Returns
     -------
@@ -41,7 +44,7 @@ def fourier_shift_image(img: NDArray[np.float32], sy: float, sx: float, *, worke
     if f is None:
         f = _RAMP_CACHE[(R, C)] = (np.fft.fftfreq(R), np.fft.rfftfreq(C))
     ky, kx = f
-    F = scipy.fft.rfft2(img, workers=workers)
+    F = scipy.fft.rfft2(img, workers=workers) if spectrum is None else spectrum.copy()
     ey = np.exp(-2j * np.pi * ky * float(sy)).astype(np.complex64)  # shift theorem, rows
     ex = np.exp(-2j * np.pi * kx * float(sx)).astype(np.complex64)  # and columns (separable ramp)
     F *= ey[:, None]

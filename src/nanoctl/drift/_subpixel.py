@@ -30,7 +30,8 @@ __all__ = ["residual_shift", "refine_blocks", "refine_subpixel"]
 
 def residual_shift(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: BlockLayout,
                    blocks: NDArray[np.bool_], shift: tuple[float, float], *, upsample: int = 50,
-                   workers: int = 1, cur_spectra: NDArray[np.complex64] | None = None) -> tuple[float, float]:
+                   workers: int = 1, cur_spectra: NDArray[np.complex64] | None = None,
+                   prev_fft: NDArray[np.complex64] | None = None) -> tuple[float, float]:
     """What is left of the displacement after moving ``prev`` by ``shift`` (one refinement iteration).
 
     The previous frame is re-sampled at ``-shift`` (exact Fourier shift, once for the whole image) and its
@@ -41,7 +42,7 @@ def residual_shift(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: 
     By, Bx = layout.search
     sel = np.nonzero(blocks)[0].astype(np.int64)
     r0, c0 = layout.ext_r0[sel], layout.ext_c0[sel]
-    moved = fourier_shift_image(prev, float(shift[0]), float(shift[1]), workers=workers)
+    moved = fourier_shift_image(prev, float(shift[0]), float(shift[1]), workers=workers, spectrum=prev_fft)
     total = np.zeros((By, Bx // 2 + 1), dtype=np.complex128)
     ch = max(1, min(sel.size, CHUNK))
     wy, wx, Wx = _factors((By, Bx))

@@ -260,13 +260,14 @@ def _pair_from_gradients(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: 
 def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams,
                prev_spectra: NDArray[np.complex64] | None = None,
                cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
-               prev_offset: tuple[int, int] = (0, 0), fields: list | None = None
-               ) -> tuple[PairResult, NDArray[np.complex64]]:
+               prev_offset: tuple[int, int] = (0, 0), fields: list | None = None,
+               prev_fft: dict | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair).
 
     ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
     ``prev_spectra`` are the previous frame's block spectra at the windows of ``prev_offset``. The block
-    field is appended to ``fields`` when given (its previous-frame spectra can be reused).
+    field is appended to ``fields`` when given (its previous-frame spectra can be reused). ``prev_fft`` holds
+    (key ``"F"``) the previous frame's whole-image ``rfft2`` for the residual iteration, filled when empty.
     """
     coarse = (0, 0)
     if offset is not None:
@@ -310,13 +311,18 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
                                   around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
+        if p.refine_iterations > 0 and prev_fft is not None and "F" not in prev_fft:
+            import scipy.fft
+
+            prev_fft["F"] = scipy.fft.rfft2(ga, workers=1)
         for _ in range(p.refine_iterations):
             # the windows are static while the content moves, which pulls a windowed correlation peak towards
             # zero by a few percent of the residual shift; so move the previous frame by the estimate (exact
             # Fourier shift) and measure what is left in the current frame's windows, which is then near zero
             ry, rx = residual_shift(ga, gb, lay, _thinned(inl, lay, need), (float(shift[0]), float(shift[1])),
                                     upsample=p.upsample,
-                                    cur_spectra=bf.cur_spectra)
+                                    cur_spectra=bf.cur_spectra,
+                                    prev_fft=prev_fft.get("F") if prev_fft is not None else None)
             shift = shift + np.array([ry, rx])
     else:
         shift = mean
@@ -513,6 +519,7 @@ class _Linker:
         self.grads: dict[int, NDArray[np.float32]] = {}
         self.smooth: dict[int, NDArray[np.float32]] = {}
         self.spectra: dict[int, dict[tuple[int, int], NDArray[np.complex64]]] = {}  # per frame and window offset
+        self.image_fft: dict[int, dict] = {}  # whole-image rfft2 of the keyframes (residual iteration)
         self.key = -1
         self.key_ref: tuple[int, float] | None = None  # inliers and quality of the keyframe's first match
         self.keys: list[int] = []
@@ -568,7 +575,7 @@ class _Linker:
         p = self.p if not (i == j - 1 and i != self.key) else self.p_neighbour
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=cached.get(po),
                            cur_spectra=self.spectra.get(j, {}).get((0, 0)), offset=offset, prev_offset=po,
-                           fields=fields)
+                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}))
         self.spectra.setdefault(j, {})[(0, 0)] = cs
         bf = fields[0]
         off = (int(r.coarse[0]), int(r.coarse[1]))
@@ -672,7 +679,7 @@ class _Linker:
     def _forget(self, k: int) -> None:
         """Keep only what the next frames can be measured against: the keyframes in use and frame ``k``."""
         keep = {k, self.key, *[x for x in reversed(self.keys) if x != self.key][:self.p.old_keyframes]}
-        for d in (self.heights, self.grads, self.smooth, self.spectra):
+        for d in (self.heights, self.grads, self.smooth, self.spectra, self.image_fft):
             for n in [n for n in d if n not in keep]:
                 del d[n]
 
