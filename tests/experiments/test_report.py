@@ -42,6 +42,15 @@ def test_deviation_scanner_reads_comments_only(tmp_path):
         assert text
 
 
+@pytest.mark.parametrize("name", ["pendulum", "two_link", "pickup", "drift", "pushing", "pushing_rl"])
+def test_experiment_modules_skip_the_package_itself(name):
+    # sim/trajectory.py does `from nanoctl import __version__`: the package module `nanoctl` has no path
+    # below the package folder and is the API, not science (it once raised ValueError in write_report)
+    mods = experiment_modules(name)
+    assert mods[0] == f"nanoctl.experiments.{name}"
+    assert "nanoctl" not in mods
+
+
 def test_deviations_are_per_experiment():
     pend = {f for f, _, _ in collect_deviations(experiment_modules("pendulum"))}
     drift = {f for f, _, _ in collect_deviations(experiment_modules("drift"))}

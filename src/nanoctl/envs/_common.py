@@ -10,7 +10,7 @@ import numpy as np
 
 from nanoctl.errors import ConfigError
 
-__all__ = ["RENDER_MODES", "check_render_mode", "experiment_config", "figure_rgb", "finite_obs"]
+__all__ = ["RENDER_MODES", "check_render_mode", "configure_env", "experiment_config", "figure_rgb", "finite_obs"]
 
 RENDER_MODES = ["rgb_array"]
 
@@ -35,6 +35,20 @@ def check_render_mode(render_mode: str | None) -> str | None:
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ConfigError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}.")
     return render_mode
+
+
+def configure_env(env: Any, name: str, config: Mapping[str, Any] | None, quick: bool, render_mode: str | None,
+                  divergence_penalty: float):
+    """Set the attributes every environment has (``cfg``, ``render_mode``, ``divergence_penalty``); return ``cfg``.
+
+    ``cfg`` is :func:`experiment_config` of experiment ``name``; ``render_mode`` is checked by
+    :func:`check_render_mode`.
+    """
+    cfg = experiment_config(name, config, quick)
+    env.cfg = cfg
+    env.render_mode = check_render_mode(render_mode)
+    env.divergence_penalty = float(divergence_penalty)
+    return cfg
 
 
 def figure_rgb(draw, *, size_px: int = 256) -> np.ndarray:

@@ -42,8 +42,7 @@ from gymnasium import spaces
 from nanoctl.envs import _plant_step as plant
 from nanoctl.envs._common import (
     RENDER_MODES,
-    check_render_mode,
-    experiment_config,
+    configure_env,
     figure_rgb,
     finite_obs,
 )
@@ -76,17 +75,14 @@ class PendulumSwingUpEnv(gym.Env):
 
     def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
                  render_mode: str | None = None, divergence_penalty: float = 1e6) -> None:
-        cfg = experiment_config("pendulum", config, quick)
+        cfg = configure_env(self, "pendulum", config, quick, render_mode, divergence_penalty)
         if not cfg.torque_bound > 0:
             raise ConfigError("nanoctl/PendulumSwingUp-v0: `torque_bound` must be > 0 N m (the action is scaled "
                               f"to it), got {cfg.torque_bound}.")
-        self.cfg = cfg
-        self.render_mode = check_render_mode(render_mode)
         self.dt, self.substeps = cfg.dt, cfg.substeps
         self.Q, self.R = cfg.state_feedback.Q, cfg.state_feedback.R
         self.torque_bound = cfg.torque_bound
         self.max_steps = int(round(cfg.duration_s / cfg.dt))
-        self.divergence_penalty = float(divergence_penalty)
         self._p = plant.pendulum_params(cfg.m, cfg.l)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         # |omega'| <= b (F_max + m g l) with b = 3/(4 m l^2): a bound on |omega| over any episode, noise included

@@ -45,8 +45,7 @@ from gymnasium import spaces
 from nanoctl.envs import _plant_step as plant
 from nanoctl.envs._common import (
     RENDER_MODES,
-    check_render_mode,
-    experiment_config,
+    configure_env,
     figure_rgb,
     finite_obs,
 )
@@ -76,15 +75,12 @@ class MicrospherePickupEnv(gym.Env):
 
     def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
                  render_mode: str | None = None, divergence_penalty: float = 1e12) -> None:
-        cfg = experiment_config("pickup", config, quick)
-        self.cfg = cfg
-        self.render_mode = check_render_mode(render_mode)
+        cfg = configure_env(self, "pickup", config, quick, render_mode, divergence_penalty)
         self.params, self._p = plant.pickup_params(cfg)
         self.dt = cfg.sim.sample_time
         self.substeps = cfg.sim.substeps
         self.v_max = cfg.robust.v_max
         self.max_steps = int(round(cfg.sim.duration / self.dt))
-        self.divergence_penalty = float(divergence_penalty)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         # generous finite bounds: 1 m in nm, 1e6 m/s in um/s (a run that gets there has diverged long before)
         self.observation_space = spaces.Box(-_OBS_BOUND, _OBS_BOUND, shape=(4,), dtype=np.float32)

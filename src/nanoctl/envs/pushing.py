@@ -50,8 +50,7 @@ from gymnasium import spaces
 from nanoctl.envs import _plant_step as plant
 from nanoctl.envs._common import (
     RENDER_MODES,
-    check_render_mode,
-    experiment_config,
+    configure_env,
     figure_rgb,
     finite_obs,
 )
@@ -90,12 +89,9 @@ class AFMPushingEnv(gym.Env):
 
         if not (np.isfinite(drive_range) and drive_range > 0):
             raise ConfigError(f"nanoctl/AFMPushing-v0: `drive_range` must be > 0 m, got {drive_range}.")
-        cfg = experiment_config("pushing_rl", config, quick)
-        self.cfg = cfg
-        self.render_mode = check_render_mode(render_mode)
+        cfg = configure_env(self, "pushing_rl", config, quick, render_mode, divergence_penalty)
         self.drift_compensation = bool(drift_compensation)
         self.drive_range = float(drive_range)
-        self.divergence_penalty = float(divergence_penalty)
         self.params, self.substrate = build_plant(cfg)
         self._p = plant.pushing_params_vector(self.params)
         sc = cfg.sim

@@ -39,8 +39,7 @@ from gymnasium import spaces
 from nanoctl.envs import _plant_step as plant
 from nanoctl.envs._common import (
     RENDER_MODES,
-    check_render_mode,
-    experiment_config,
+    configure_env,
     figure_rgb,
     finite_obs,
 )
@@ -69,14 +68,11 @@ class TwoLinkArmEnv(gym.Env):
 
     def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
                  render_mode: str | None = None, divergence_penalty: float = 1e9) -> None:
-        cfg = experiment_config("two_link", config, quick)
-        self.cfg = cfg
-        self.render_mode = check_render_mode(render_mode)
+        cfg = configure_env(self, "two_link", config, quick, render_mode, divergence_penalty)
         self.dt, self.substeps = cfg.dt, cfg.substeps
         self.Q, self.R = cfg.state_feedback.Q, cfg.state_feedback.R
         self.torque_bound = cfg.torque_bound
         self.max_steps = int(round(cfg.duration_s / cfg.dt))
-        self.divergence_penalty = float(divergence_penalty)
         self._p = plant.two_link_params()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = spaces.Box(-_X_BOUND, _X_BOUND, shape=(4,), dtype=np.float32)  # the divergence bound

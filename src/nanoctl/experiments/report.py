@@ -57,6 +57,8 @@ def _comment_deviations(path: Path) -> list[tuple[int, str]]:
 
 def _module_file(mod: str) -> Path | None:
     rel = Path(*mod.split(".")[1:])
+    if not rel.parts:  # the package itself (``from nanoctl import __version__``): the API, not a paper's science
+        return None
     for cand in (_SRC / rel.with_suffix(".py"), _SRC / rel / "__init__.py"):
         if cand.is_file():
             return cand
