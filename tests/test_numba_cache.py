@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 SCRIPT = """
 import numpy as np
 from nanoctl.plants.pendulum import PendulumParams, pendulum_dynamics
@@ -45,14 +47,48 @@ def test_only_package_kernels_get_a_stable_uuid(tmp_path, monkeypatch):
     assert not user_plant.my_dynamics._uuid.startswith("nanoctl:")
 
 
-def test_first_run_notice_says_compiling_when_the_cache_is_empty(tmp_path, monkeypatch):
+def test_first_run_notice_says_compiling_when_the_cache_is_empty(tmp_path):
+    from nanoctl import _jit
+
+    d = tmp_path / "empty"
+    assert _jit.cache_is_cold(d)  # no folder yet
+    d.mkdir()
+    (d / "sim").mkdir()
+    (d / "sim" / "x.py").write_text("")  # a folder with no cache index is still cold
+    assert _jit.cache_is_cold(d)
+    assert _jit.first_run_notice(d) == (f"compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s "
+                                        f"(later runs load them from {d})")
+    (d / "sim" / "x.nbi").write_bytes(b"")
+    assert not _jit.cache_is_cold(d) and _jit.first_run_notice(d) is None
+
+
+@pytest.mark.parametrize("cold", [True, False], ids=["cold", "warm"])
+def test_reproduce_prints_the_notice_once_before_the_first_experiment(tmp_path, capsys, monkeypatch, cold):
     import numba
 
     from nanoctl import _jit
+    from nanoctl.cli.main import main
+    from nanoctl.experiments import registry, report
 
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "empty"))
-    assert _jit.cache_is_cold()
-    assert "compiling" in _jit.first_run_notice() and f"about {_jit.COLD_EXTRA_S} s" in _jit.first_run_notice()
-    (tmp_path / "empty" / "sim").mkdir(parents=True)
-    (tmp_path / "empty" / "sim" / "x.nbi").write_bytes(b"")
-    assert not _jit.cache_is_cold() and _jit.first_run_notice() is None
+    cache = tmp_path / "cache"
+    (cache / "sim").mkdir(parents=True)
+    if not cold:
+        (cache / "sim" / "x.nbi").write_bytes(b"")
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(cache))
+
+    def fake_run(name, out, **kw):  # no experiment runs: only the order of the lines is tested
+        print(f"running {name}")
+        return {"experiment": name, "status": "ok", "wall_time_s": 0.0, "message": ""}
+
+    monkeypatch.setattr(registry, "run_experiment", fake_run)
+    monkeypatch.setattr(report, "write_report", lambda out, summaries: (out / "report.md", None))
+    assert main(["reproduce", "pendulum", "two_link", "--quick", "--out", str(tmp_path / "r")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    notes = [ln for ln in lines if "compiling numerical kernels once" in ln]
+    if cold:
+        want = f"[nanoctl] compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s (later runs load them from {cache})"
+        assert notes == [want]
+        assert lines.index(notes[0]) < lines.index("running pendulum")
+    else:
+        assert notes == []
+

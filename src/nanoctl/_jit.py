@@ -53,18 +53,26 @@ __all__ = ["kernel", "pure", "is_kernel", "bind", "cache_is_cold", "first_run_no
 COLD_EXTRA_S = 75
 
 
-def cache_is_cold() -> bool:
-    """True when no compiled code of this package version is on disk yet (the next runs will compile)."""
-    d = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
+def cache_is_cold(folder: str | Path | None = None) -> bool:
+    """True when no compiled code of this package version is on disk yet (the next runs will compile).
+
+    ``folder`` is the cache folder to look at (default: numba's, set above for this package version).
+    """
+    folder = folder if folder is not None else numba.config.CACHE_DIR
+    d = Path(folder) if folder else None
     return d is None or not d.is_dir() or not any(d.rglob("*.nbi"))
 
 
-def first_run_notice() -> str | None:
-    """A one-line notice for the first run of this version ("compiling, about N s"), or None when warm."""
-    if not cache_is_cold():
+def first_run_notice(folder: str | Path | None = None) -> str | None:
+    """The one line a run prints before compiling ("compiling ..., about N s"), or None when the cache is warm.
+
+    The CLI prints it once, before the first experiment of ``nanoctl reproduce``; ``folder`` as for
+    :func:`cache_is_cold`.
+    """
+    if not cache_is_cold(folder):
         return None
-    return (f"nanoctl: first run of this version: compiling the numerical kernels (about {COLD_EXTRA_S} s on one "
-            f"core, once; later runs load them from {numba.config.CACHE_DIR}).")
+    return (f"compiling numerical kernels once, about {COLD_EXTRA_S} s "
+            f"(later runs load them from {folder if folder is not None else numba.config.CACHE_DIR})")
 
 
 def kernel(fn: Callable[..., Any] | None = None, *, inline: bool = False, numpy_errors: bool = False) -> Any:

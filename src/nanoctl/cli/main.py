@@ -111,6 +111,7 @@ def _present_summaries(out: Path, ran: list[dict]) -> list[dict]:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from nanoctl._jit import first_run_notice
     from nanoctl.cli._output import check_out_dir, make_out_dir
     from nanoctl.experiments.registry import Progress, available, load, resolve_config, run_experiment
     from nanoctl.experiments.report import write_report
@@ -127,9 +128,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     make_out_dir(out)
     progress = Progress(quiet=args.quiet)
     summaries: list[dict] = []
+    notice = first_run_notice()
+    if notice:
+        progress.log(f"[nanoctl] {notice}")
     try:
         for n in names:
-            progress.log(f"[nanoctl] {n} ..." + (_FIRST_RUN_NOTE if _first_compile(n) else ""))
+            progress.log(f"[nanoctl] {n} ...")
             s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set, progress=progress,
                                cfg=cfgs[n])
             progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
@@ -156,31 +160,6 @@ def _write_report_quietly(out: Path, summaries: list[dict]) -> None:
         write_report(out, _present_summaries(out, summaries))
     except Exception:  # noqa: BLE001 - best effort on the way out; the summaries are already written
         pass
-
-
-_FIRST_RUN_NOTE = (" (first run of this code: compiling its numerical kernels once, up to a minute or two; "
-                   "cached for later runs)")
-
-
-def _first_compile(name: str) -> bool:
-    """Whether numba's cache lacks the kernels of a module experiment ``name`` uses (the run compiles them)."""
-    try:
-        import numba
-
-        import nanoctl._jit  # noqa: F401 - sets numba's cache folder
-        from nanoctl.experiments.report import _module_file, experiment_modules
-
-        folder = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else None
-        if folder is None:
-            return False
-        cached = {p.name.split(".", 1)[0] for p in folder.rglob("*.nbi")} if folder.is_dir() else set()
-        for mod in experiment_modules(name):
-            f = _module_file(mod)
-            if f is not None and "@kernel" in f.read_text() and f.stem not in cached:
-                return True
-        return False
-    except Exception:  # noqa: BLE001 - only decides whether to print a note
-        return False
 
 
 def _sim_config_class(mod):
