@@ -74,3 +74,22 @@ def test_lqr_gain_matches_dare():
     K2 = np.linalg.solve(0.1 + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
     np.testing.assert_allclose(K, K2, rtol=1e-8)
     assert np.all(np.abs(np.linalg.eigvals(Ad - Bd @ K)) < 1)
+
+
+def test_input_gain_range_same_with_the_bound_integrator():
+    # the experiments pass rk4_zoh_of(dyn) (the plant step's compiled copy) instead of rk4_zoh(dyn, ...): the
+    # same RK4 arithmetic, so the range must agree to the last bit; and for the pendulum, Eq. (55), paper 5,
+    # g = d(theta + lam omega)/dF ~ lam * dt * 3 / (4 m l^2) > 0 at small dt
+    import numpy as np
+
+    from nanoctl.control.gain_check import input_gain_range
+    from nanoctl.numerics.integrators import rk4_zoh_of
+    from nanoctl.plants.pendulum import PendulumParams, pendulum_dynamics
+
+    p = PendulumParams().as_array()
+    X = np.array([[0.1, 0.0], [2.0, -1.0], [np.pi, 0.5]])
+    kw = dict(dt=0.05, substeps=2, mapping="filtered", lam=0.5)
+    a = input_gain_range(pendulum_dynamics, p, X, **kw)
+    b = input_gain_range(pendulum_dynamics, p, X, integrator=rk4_zoh_of(pendulum_dynamics), **kw)
+    assert a == b
+    assert 0 < a[0] <= a[1]

@@ -71,17 +71,25 @@ def check_theorem2(*, alpha_o: float, n_o: int, gamma: float, phi_o_sq: float | 
     return conds
 
 
-def input_gain_range(dyn, p, X, *, dt: float, substeps: int, mapping: str, lam: float, h: float = 1e-6) -> tuple[float, float]:
+def input_gain_range(dyn, p, X, *, dt: float, substeps: int, mapping: str, lam: float, h: float = 1e-6,
+                     integrator=None) -> tuple[float, float]:
     """``(g_min, g_max)`` of the input gain of the form (1), paper 5, along the states ``X`` (K, 2m).
 
     ``g(x) = d e_n(k+1) / d u(k)`` through the RK4 zero-order-hold map, with
     ``e_n = y + lam y'`` (mapping "filtered") or ``e_n = x2 = y + T y'``
     (mapping "as_printed"); eigenvalues of its symmetric part (Assumption 1, paper 5).
+    ``integrator(t, x, u, p, dt, substeps)``: that map for ``dyn``; default ``rk4_zoh`` with ``dyn`` passed in.
+    A caller whose plant step already compiled :func:`~nanoctl.numerics.integrators.rk4_zoh_of` ``(dyn)``
+    passes that one (the same arithmetic to the last bit, and no second compiled copy).
     """
     import numpy as np
 
     from nanoctl.numerics.integrators import rk4_zoh
 
+    def integrator_default(t, x, u, p, dt, substeps):
+        return rk4_zoh(dyn, t, x, u, p, dt, substeps)
+
+    step = integrator if integrator is not None else integrator_default
     X = np.asarray(X, float)
     m = X.shape[1] // 2
     c = lam if mapping == "filtered" else dt
@@ -91,8 +99,8 @@ def input_gain_range(dyn, p, X, *, dt: float, substeps: int, mapping: str, lam: 
         for j in range(m):
             up = np.zeros(m); um = np.zeros(m)
             up[j], um[j] = h, -h
-            xp = rk4_zoh(dyn, 0.0, x, up, p, dt, substeps)
-            xm = rk4_zoh(dyn, 0.0, x, um, p, dt, substeps)
+            xp = step(0.0, x, up, p, dt, substeps)
+            xm = step(0.0, x, um, p, dt, substeps)
             G[:, j] = ((xp[:m] + c * xp[m:]) - (xm[:m] + c * xm[m:])) / (2 * h)
         ev = np.linalg.eigvalsh(0.5 * (G + G.T))
         lo, hi = min(lo, ev[0]), max(hi, ev[-1])

@@ -68,6 +68,7 @@ from nanoctl.control.nn_force import NNForceConfig, band_gains
 from nanoctl.control.nn_force import init as nn_init
 from nanoctl.experiments.registry import claim
 from nanoctl.nn.approximator import hidden
+from nanoctl.numerics.integrators import rk4_zoh_of
 from nanoctl.physics.contact import ContactParams
 from nanoctl.plants.piezo_stage import PiezoStageParams
 from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params, pushing_dynamics
@@ -466,7 +467,8 @@ def gain_conditions(cfg: Config, res: dict[str, Any], which: str) -> list[dict[s
     Xs = np.column_stack([res["series"]["s"], res["series"]["v"]])
     idx = np.linspace(0, Xs.shape[0] - 1, 25).astype(int)
     g_min, g_max = input_gain_range(pushing_dynamics, p, Xs[idx], dt=cfg.sim.dt, substeps=cfg.sim.substeps,
-                                    mapping="filtered", lam=1.0 / o.Lambda)
+                                    mapping="filtered", lam=1.0 / o.Lambda,
+                                    integrator=rk4_zoh_of(pushing_dynamics))  # the plant step's compiled copy
     acfg = ex["acfg"]
     unit, tu = ex["unit"], ex["time_unit"]
     refs = _ac_refs(res["series"]["s_d"], res["series"]["v_d"], unit, tu)

@@ -186,6 +186,9 @@ def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bou
                         W, V, F, zeta_d, omega, Q, lam, kv, kf, in_scale,
                         X, PP, OUT, U, En, Norms):
     """:func:`run_pushing_force_loop` with the NN force controller (the "traditional NN" of Sec. VI, paper 4)."""
-    return run_pushing_force_loop(True, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0, W, V, F,
+    # always True, but a run-time bool: the constant True would be typed Literal[bool](True) and compile a
+    # second specialisation of the force loop next to the one the pushing experiment uses (seconds, cold)
+    use_nn = ref.shape[0] >= 0
+    return run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0, W, V, F,
                                   zeta_d, omega, Q, lam, kv, kf, in_scale, X, PP, OUT, U, En,
                                   np.zeros((ref.shape[0], 3)), Norms)
