@@ -34,18 +34,24 @@ def test_bad_configuration_is_one_line_exit_2(argv, message, capsys, tmp_path):
     assert "Traceback" not in err
 
 
-def test_simulate_pendulum_from_toml(tmp_path, capsys):
-    cfg = tmp_path / "pend.toml"
-    cfg.write_text('experiment = "pendulum"\ncontroller = "state_feedback"\nduration_s = 12.0\n')
-    out = tmp_path / "run"
-    assert main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
-    s = json.loads((out / "summary.json").read_text())
-    assert s["success"] is True and s["status"] == "ok"
-    assert (out / "trajectory.nc").stat().st_size > 0
+def _simulate_toml(tmp_path, text):
+    """``nanoctl simulate`` of the TOML ``text``; returns the exit status, summary and trajectory dataset."""
     import xarray as xr
 
+    cfg = tmp_path / "pend.toml"
+    cfg.write_text(text)
+    out = tmp_path / "run"
+    rc = main(["simulate", str(cfg), "--out", str(out), "--quiet"])
+    s = json.loads((out / "summary.json").read_text())
     with xr.open_dataset(out / "trajectory.nc", engine="h5netcdf") as ds:
-        assert ds["theta"].attrs["units"] == "rad" and ds.sizes["time"] == 240
+        return rc, s, ds.load()
+
+
+def test_simulate_pendulum_from_toml(tmp_path, capsys):
+    rc, s, ds = _simulate_toml(tmp_path, 'experiment = "pendulum"\ncontroller = "state_feedback"\nduration_s = 12.0\n')
+    assert rc == 0
+    assert s["success"] is True and s["status"] == "ok"
+    assert ds["theta"].attrs["units"] == "rad" and ds.sizes["time"] == 240
 
 
 def test_simulate_rejects_unknown_controller(tmp_path, capsys):
@@ -77,16 +83,10 @@ def test_invalid_config_of_a_later_experiment_fails_before_any_run(tmp_path, cap
 
 
 def test_simulate_divergence_keeps_what_it_had(tmp_path, capsys):
-    cfg = tmp_path / "printed.toml"
-    cfg.write_text('experiment = "pendulum"\ncontroller = "state_feedback_as_printed"\n')
-    out = tmp_path / "run"
-    assert main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 1
-    s = json.loads((out / "summary.json").read_text())
+    rc, s, ds = _simulate_toml(tmp_path, 'experiment = "pendulum"\ncontroller = "state_feedback_as_printed"\n')
+    assert rc == 1
     assert s["status"] == "diverged" and "step" in s["message"]
-    import xarray as xr
-
-    with xr.open_dataset(out / "trajectory.nc", engine="h5netcdf") as ds:
-        assert 0 < ds.sizes["time"] < 400  # the partial run up to the divergence
+    assert 0 < ds.sizes["time"] < 400  # the partial run up to the divergence
 
 
 def test_set_with_a_section_named_like_an_experiment():
