@@ -189,8 +189,8 @@ def _cell(nodes, x, n_s, periodic, upper):
 
 
 @kernel(inline=True)
-def _value(V, thn, omn, th, om):
-    """Critic ``V(x) = W_c^T phi_c(x)``: bilinear hat functions on the grid (theta periodic, omega clamped)."""
+def _locate(thn, omn, th, om):
+    """Grid cell and fractions ``(i, t_i, j, t_j)`` of the point (th, om): theta wrapped, omega clamped."""
     nth = thn.shape[0]
     nom = omn.shape[0]
     while th >= np.pi:
@@ -204,9 +204,28 @@ def _value(V, thn, omn, th, om):
         om = w_max
     i, ti = _cell(thn, th, float(nth), True, np.pi)
     j, tj = _cell(omn, om, float(nom - 1), False, w_max)
+    return i, ti, j, tj
+
+
+@kernel(inline=True)
+def _value(V, thn, omn, th, om):
+    """Critic ``V(x) = W_c^T phi_c(x)``: bilinear hat functions on the grid (theta periodic, omega clamped)."""
+    nth = thn.shape[0]
+    i, ti, j, tj = _locate(thn, omn, th, om)
     i1 = i + 1 if i + 1 < nth else 0
     return ((1.0 - ti) * ((1.0 - tj) * V[i, j] + tj * V[i, j + 1])
             + ti * ((1.0 - tj) * V[i1, j] + tj * V[i1, j + 1]))
+
+
+@kernel(inline=True)
+def _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic):
+    """``R u^2 + gamma V(a + b u)`` (or ``R u^2 + Q wrap(a_theta + b_theta u)^2`` with the critic off)."""
+    th1 = ab[0] + ab[2] * u
+    om1 = ab[1] + ab[3] * u
+    if use_critic:
+        return R * u * u + gamma * _value(V, thn, omn, th1, om1)
+    w = _wrap(th1)
+    return R * u * u + Q * w * w
 
 
 @kernel(inline=True)
@@ -219,13 +238,7 @@ def _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u, use_critic):
     c_hi = 0.0
     for q in range(n_u):
         u = -u_max + q * du
-        th1 = ab[0] + ab[2] * u
-        om1 = ab[1] + ab[3] * u
-        if use_critic:
-            c = R * u * u + gamma * _value(V, thn, omn, th1, om1)
-        else:
-            w = _wrap(th1)
-            c = R * u * u + Q * w * w
+        c = _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic)
         if c < best:
             best = c
             ib = q
@@ -233,13 +246,7 @@ def _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u, use_critic):
     if 0 < ib < n_u - 1:
         for side in range(2):
             u = -u_max + (ib - 1 + 2 * side) * du
-            th1 = ab[0] + ab[2] * u
-            om1 = ab[1] + ab[3] * u
-            if use_critic:
-                c = R * u * u + gamma * _value(V, thn, omn, th1, om1)
-            else:
-                w = _wrap(th1)
-                c = R * u * u + Q * w * w
+            c = _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic)
             if side == 0:
                 c_lo = c
             else:
@@ -248,13 +255,7 @@ def _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u, use_critic):
         u_b = -u_max + ib * du
         if curv > 1e-12:
             u = u_b + 0.5 * du * (c_lo - c_hi) / curv
-            th1 = ab[0] + ab[2] * u
-            om1 = ab[1] + ab[3] * u
-            if use_critic:
-                c = R * u * u + gamma * _value(V, thn, omn, th1, om1)
-            else:
-                w = _wrap(th1)
-                c = R * u * u + Q * w * w
+            c = _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic)
             if c < best:
                 return u, c
         return u_b, best
@@ -264,19 +265,7 @@ def _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u, use_critic):
 @kernel(inline=True)
 def _cell_of(thn, omn, th, om, ix, tw, i, j):
     """Store the grid cell and fractions of the point (th, om) for node (i, j) (see :func:`_value`)."""
-    nth = thn.shape[0]
-    nom = omn.shape[0]
-    while th >= np.pi:
-        th -= 2.0 * np.pi
-    while th < -np.pi:
-        th += 2.0 * np.pi
-    w_max = omn[nom - 1]
-    if om < -w_max:
-        om = -w_max
-    if om > w_max:
-        om = w_max
-    a, ta = _cell(thn, th, float(nth), True, np.pi)
-    b, tb = _cell(omn, om, float(nom - 1), False, w_max)
+    a, ta, b, tb = _locate(thn, omn, th, om)
     ix[i, j, 0] = a
     ix[i, j, 1] = b
     tw[i, j, 0] = ta
