@@ -15,6 +15,7 @@ from skimage.registration import phase_cross_correlation
 
 from nanoctl.drift.estimate import EstimatorParams, _grad, estimate_pair, estimate_sequence, min_inliers
 from nanoctl.drift.io import read_file
+from nanoctl.drift.simulate import shifted_sequence as _shifted
 
 IMAGES = {  # name: (file, frame)
     "spm_polymer": ("playnano-0.1.0/spm_folder_0/000.102", 0),  # Bruker, 256 x 512
@@ -34,23 +35,7 @@ def real_image(request, afm_dir):
 
 def shifted_sequence(img, *, n=12, seed=0, noise=0.0, patches=0, step=1.5):
     """Frames ``img`` moved by a random walk of sub-pixel steps (exact Fourier shifts); truth ``(n, 2)`` [px]."""
-    rng = np.random.default_rng(seed)
-    steps = rng.uniform(-step, step, (n, 2))
-    steps[0] = 0
-    truth = np.cumsum(steps, axis=0)
-    F = np.fft.fft2(img)
-    frames = []
-    for k in range(n):
-        f = np.fft.ifft2(fourier_shift(F, truth[k])).real
-        if noise:
-            f = f + rng.normal(0, noise * img.std(), f.shape)
-        for _ in range(patches if k else 0):  # a patch of 1/6 x 1/6 of the image pasted from elsewhere
-            h, w = img.shape[0] // 6, img.shape[1] // 6
-            r, c = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
-            r2, c2 = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
-            f[r:r + h, c:c + w] = img[r2:r2 + h, c2:c2 + w]
-        frames.append(f)
-    return np.array(frames), truth
+    return _shifted(img, np.random.default_rng(seed), n, noise=noise, patches=patches, step=step)
 
 
 def _skimage_each_against_first(frames):

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["DriftModel", "drift_path", "Sample", "make_sample", "scan", "SimulatedSequence", "simulate_sequence",
-           "SURFACES", "DRIFT_KINDS"]
+           "shifted_sequence", "SURFACES", "DRIFT_KINDS"]
 
 SURFACES = ("texture", "particles", "lattice", "steps")
 DRIFT_KINDS = ("constant", "varying", "random_walk")
@@ -337,3 +337,34 @@ def simulate_sequence(rng: np.random.Generator, *, n_frames: int = 10, interval_
         if k in blank_frames:
             frames[k] = noise * rng.standard_normal((R, C))
     return SimulatedSequence(frames, t, dpx, xy, z, temp, tuple(pixel_size))
+
+
+def shifted_sequence(img: NDArray[np.float64], rng: np.random.Generator, n: int, *, noise: float = 0.0,
+                     patches: int = 0, step: float = 1.5) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A test sequence made from a real image: ``img`` moved by a random walk of exact sub-pixel shifts.
+
+    Steps uniform in ``[-step, step]`` px per axis (frame 0 unmoved), each frame ``img`` shifted by its
+    cumulative truth with an exact Fourier shift (``scipy.ndimage.fourier_shift``: circular), plus Gaussian
+    noise of ``noise`` x the image's standard deviation and ``patches`` pasted blocks of 1/6 x 1/6 of the
+    image copied from elsewhere (content that changes, frames 1 on). Returns ``(frames (n, H, W),
+    truth (n, 2) [px, (dy, dx)])``. Unlike :func:`simulate_sequence` (our own scanner model), the texture
+    here is the microscope's, so it judges the estimator on real data.
+    """
+    from scipy.ndimage import fourier_shift
+
+    steps = rng.uniform(-step, step, (n, 2))
+    steps[0] = 0
+    truth = np.cumsum(steps, axis=0)
+    F = np.fft.fft2(img)
+    frames = []
+    for k in range(n):
+        f = np.fft.ifft2(fourier_shift(F, truth[k])).real
+        if noise:
+            f = f + rng.normal(0, noise * img.std(), f.shape)
+        for _ in range(patches if k else 0):
+            h, w = img.shape[0] // 6, img.shape[1] // 6
+            r, c = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
+            r2, c2 = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
+            f[r:r + h, c:c + w] = img[r2:r2 + h, c2:c2 + w]
+        frames.append(f)
+    return np.array(frames), truth

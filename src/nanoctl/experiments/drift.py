@@ -33,7 +33,7 @@ from nanoctl.drift.estimate import PAPER_PARAMS, EstimatorParams, estimate_pair,
 from nanoctl.drift.predictor import (ConstantVelocityPredictor, KalmanCVPredictor, LastValuePredictor, NNPredictor,
                                      one_step_predictions)
 from nanoctl.drift.reconstruction import sinc_reconstruct
-from nanoctl.drift.simulate import DriftModel, simulate_sequence
+from nanoctl.drift.simulate import DriftModel, shifted_sequence, simulate_sequence
 from nanoctl.experiments.registry import claim
 
 NAME = "drift"
@@ -333,29 +333,6 @@ def _real(cfg: RealCfg, out: Path, progress) -> tuple[dict, list, Any]:
     return results, notes, fig9
 
 
-def _shifted_sequence(img: np.ndarray, rng: np.random.Generator, n: int, *, noise: float = 0.0,
-                      patches: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``img`` moved by a random walk of sub-pixel steps (exact Fourier shifts), with noise and pasted patches."""
-    from scipy.ndimage import fourier_shift
-
-    steps = rng.uniform(-1.5, 1.5, (n, 2))
-    steps[0] = 0
-    truth = np.cumsum(steps, axis=0)
-    F = np.fft.fft2(img)
-    frames = []
-    for k in range(n):
-        f = np.fft.ifft2(fourier_shift(F, truth[k])).real
-        if noise:
-            f = f + rng.normal(0, noise * img.std(), f.shape)
-        for _ in range(patches if k else 0):
-            h, w = img.shape[0] // 6, img.shape[1] // 6
-            r, c = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
-            r2, c2 = rng.integers(0, img.shape[0] - h), rng.integers(0, img.shape[1] - w)
-            f[r:r + h, c:c + w] = img[r2:r2 + h, c2:c2 + w]
-        frames.append(f)
-    return np.array(frames), truth
-
-
 def _real_texture(cfg: RealCfg, rng_seq, progress) -> dict[str, Any]:
     """Sequences made from real images by exact shifts: ours and skimage (each frame against frame 0) vs the truth."""
     from skimage.registration import phase_cross_correlation
@@ -376,7 +353,7 @@ def _real_texture(cfg: RealCfg, rng_seq, progress) -> dict[str, Any]:
             out[name] = {}
             for case in TEXTURE_CASES:
                 kw = {} if case == "pure_shift" else {"noise": 0.03, "patches": 2}
-                frames, truth = _shifted_sequence(img, rng, cfg.texture_frames, **kw)
+                frames, truth = shifted_sequence(img, rng, cfg.texture_frames, **kw)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     r = estimate_sequence(frames)

@@ -472,28 +472,26 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                                       "state_feedback_as_printed": {**cfg.state_feedback_as_printed.model_dump(), "bounded": True}})
             met, _ = _run_controller(name, c, trials=cfg.sweep_trials, seed=seed + 1, torque_bound=b, keep=0)
             sweep[b][name] = int(sum(m["success"] for m in met))
+    def ablate(controller: str, section: str, changes) -> dict[str, dict[str, Any]]:
+        """Each change of the settings ``section`` in turn, for ``controller`` (the same seeds for every row)."""
+        rows = {}
+        for label, change in changes:
+            c = validate(Config, {**cfg.model_dump(mode="json"),
+                                  section: {**getattr(cfg, section).model_dump(), **change}})
+            met, _ = _run_controller(controller, c, trials=cfg.sweep_trials, seed=seed + 2,
+                                     torque_bound=cfg.torque_bound, keep=0)
+            row = _row(controller, met)
+            rows[label] = {"change": change, "successes": row["successes"], "diverged": row["diverged"],
+                           "cost_total": row["cost_total"]}
+        return rows
+
     # Ablation of the working (model-learning) design: its critic removed, its model learning removed.
-    ablation = {}
-    for label, change in ABLATION_MODEL_LEARNING:
-        c = validate(Config, {**cfg.model_dump(mode="json"),
-                              "model_learning": {**cfg.model_learning.model_dump(), **change}})
-        met, _ = _run_controller("state_feedback", c, trials=cfg.sweep_trials, seed=seed + 2,
-                                 torque_bound=cfg.torque_bound, keep=0)
-        row = _row("state_feedback", met)
-        ablation[label] = {"change": change, "successes": row["successes"], "diverged": row["diverged"],
-                           "cost_total": row["cost_total"],
-                           "cost_ratio_to_optimum": (row["cost_total"] / opt.cost if row["cost_total"] is not None
-                                                     and opt.converged else None)}
+    ablation = ablate("state_feedback", "model_learning", ABLATION_MODEL_LEARNING)
+    for row in ablation.values():
+        row["cost_ratio_to_optimum"] = (row["cost_total"] / opt.cost if row["cost_total"] is not None
+                                        and opt.converged else None)
     # Ablation of the previous working variant: one departure from the paper undone at a time.
-    ablation_tracking = {}
-    for label, change in ABLATION:
-        c = validate(Config, {**cfg.model_dump(mode="json"),
-                              "state_feedback": {**cfg.state_feedback.model_dump(), **change}})
-        met, _ = _run_controller("state_feedback_tracking", c, trials=cfg.sweep_trials, seed=seed + 2,
-                                 torque_bound=cfg.torque_bound, keep=0)
-        row = _row("state_feedback_tracking", met)
-        ablation_tracking[label] = {"change": change, "successes": row["successes"], "diverged": row["diverged"],
-                                    "cost_total": row["cost_total"]}
+    ablation_tracking = ablate("state_feedback_tracking", "state_feedback", ABLATION)
     # Gain conditions of Theorems 1 and 2 for paper 5's scheme (working tracking variant and as printed).
     gains: dict[str, Any] = {"state_feedback": {
         "applies": False,
