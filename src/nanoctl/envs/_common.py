@@ -6,11 +6,12 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from nanoctl.errors import ConfigError
 
-__all__ = ["RENDER_MODES", "check_render_mode", "configure_env", "experiment_config", "figure_rgb", "finite_obs"]
+__all__ = ["RENDER_MODES", "ExperimentEnv", "check_render_mode", "experiment_config", "figure_rgb", "finite_obs"]
 
 RENDER_MODES = ["rgb_array"]
 
@@ -37,18 +38,45 @@ def check_render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
-def configure_env(env: Any, name: str, config: Mapping[str, Any] | None, quick: bool, render_mode: str | None,
-                  divergence_penalty: float):
-    """Set the attributes every environment has (``cfg``, ``render_mode``, ``divergence_penalty``); return ``cfg``.
+class ExperimentEnv(gym.Env):
+    """Base of the nanoctl environments: one experiment's configuration, plant, noise, bound and cost.
 
-    ``cfg`` is :func:`experiment_config` of experiment ``name``; ``render_mode`` is checked by
-    :func:`check_render_mode`.
+    Parameters (every environment takes them as keywords)
+    ----------
+    config : mapping, optional
+        Dotted overrides of the experiment's configuration, as ``nanoctl reproduce --set KEY=VALUE``
+        (e.g. ``{"duration_s": 12.0}``); unknown keys or bad values raise :class:`~nanoctl.errors.ConfigError`.
+    quick : bool
+        Start from the experiment's ``QUICK`` configuration (each class says what it shortens).
+    render_mode : {None, "rgb_array"}
+    divergence_penalty : float, optional
+        Reward of the step at which the state diverged (default: the class's ``DIVERGENCE_PENALTY``).
+
+    A subclass declares its experiment, default penalty and frame rate as class keywords,
+    ``class MyEnv(ExperimentEnv, experiment="pendulum", divergence_penalty=1e6, render_fps=20)``, and builds
+    its spaces and state in ``_setup(cfg)``, with ``cfg`` the validated configuration (also ``self.cfg``).
     """
-    cfg = experiment_config(name, config, quick)
-    env.cfg = cfg
-    env.render_mode = check_render_mode(render_mode)
-    env.divergence_penalty = float(divergence_penalty)
-    return cfg
+
+    EXPERIMENT = ""
+    DIVERGENCE_PENALTY = 1e6
+    metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 30}
+
+    def __init_subclass__(cls, *, experiment: str | None = None, divergence_penalty: float | None = None,
+                          render_fps: int | None = None, **kw: Any) -> None:
+        super().__init_subclass__(**kw)  # a keyword left out is inherited (a user's subclass of an environment)
+        cls.EXPERIMENT = experiment or cls.EXPERIMENT
+        cls.DIVERGENCE_PENALTY = cls.DIVERGENCE_PENALTY if divergence_penalty is None else divergence_penalty
+        cls.metadata = {"render_modes": RENDER_MODES, "render_fps": render_fps or cls.metadata["render_fps"]}
+
+    def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
+                 render_mode: str | None = None, divergence_penalty: float | None = None) -> None:
+        self.cfg = experiment_config(self.EXPERIMENT, config, quick)
+        self.render_mode = check_render_mode(render_mode)
+        self.divergence_penalty = float(self.DIVERGENCE_PENALTY if divergence_penalty is None else divergence_penalty)
+        self._setup(self.cfg)
+
+    def _setup(self, cfg: Any) -> None:
+        raise NotImplementedError
 
 
 def figure_rgb(draw, *, size_px: int = 256) -> np.ndarray:

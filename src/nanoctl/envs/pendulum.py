@@ -32,20 +32,13 @@ becomes non-finite or leaves ``|x| <= 1e6`` (the experiment's divergence bound),
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import (
-    RENDER_MODES,
-    configure_env,
-    figure_rgb,
-    finite_obs,
-)
+from nanoctl.envs._common import ExperimentEnv, figure_rgb, finite_obs
 from nanoctl.errors import ConfigError
 
 __all__ = ["PendulumSwingUpEnv"]
@@ -57,25 +50,14 @@ def _wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
-class PendulumSwingUpEnv(gym.Env):
+class PendulumSwingUpEnv(ExperimentEnv, experiment="pendulum", divergence_penalty=1e6, render_fps=20):
     """Swing-up and balance of the paper-5 pendulum (module docstring).
 
-    Parameters
-    ----------
-    config : mapping, optional
-        Dotted overrides of the ``pendulum`` experiment's configuration (``{"duration_s": 12.0}``).
-    quick : bool
-        Start from the experiment's ``QUICK`` configuration (12 s episodes).
-    render_mode : {None, "rgb_array"}
-    divergence_penalty : float
-        Reward of the step at which the state diverged.
+    Keyword arguments: those of :class:`~nanoctl.envs._common.ExperimentEnv`, on the ``pendulum``
+    experiment (``quick``: 12 s episodes).
     """
 
-    metadata = {"render_modes": RENDER_MODES, "render_fps": 20}
-
-    def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
-                 render_mode: str | None = None, divergence_penalty: float = 1e6) -> None:
-        cfg = configure_env(self, "pendulum", config, quick, render_mode, divergence_penalty)
+    def _setup(self, cfg: Any) -> None:
         if not cfg.torque_bound > 0:
             raise ConfigError("nanoctl/PendulumSwingUp-v0: `torque_bound` must be > 0 N m (the action is scaled "
                               f"to it), got {cfg.torque_bound}.")

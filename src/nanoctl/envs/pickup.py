@@ -34,21 +34,14 @@ capture, loss and damage times, ``captured``). ``terminated`` when the state bec
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import asdict
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import (
-    RENDER_MODES,
-    configure_env,
-    figure_rgb,
-    finite_obs,
-)
+from nanoctl.envs._common import ExperimentEnv, figure_rgb, finite_obs
 from nanoctl.errors import ConfigError
 
 __all__ = ["MicrospherePickupEnv"]
@@ -57,25 +50,14 @@ _NM, _UM = 1e9, 1e6
 _OBS_BOUND = 1e12
 
 
-class MicrospherePickupEnv(gym.Env):
+class MicrospherePickupEnv(ExperimentEnv, experiment="pickup", divergence_penalty=1e12, render_fps=30):
     """Lower a probe onto a micro-sphere and lift it off the substrate (module docstring).
 
-    Parameters
-    ----------
-    config : mapping, optional
-        Dotted overrides of the ``pickup`` experiment's configuration (``{"sim.duration": 4e-4}``).
-    quick : bool
-        Start from the experiment's ``QUICK`` configuration (0.4 ms, 5 um initial gap).
-    render_mode : {None, "rgb_array"}
-    divergence_penalty : float
-        Reward of the step at which the state diverged.
+    Keyword arguments: those of :class:`~nanoctl.envs._common.ExperimentEnv`, on the ``pickup``
+    experiment (``quick``: 0.4 ms, 5 um initial gap).
     """
 
-    metadata = {"render_modes": RENDER_MODES, "render_fps": 30}
-
-    def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
-                 render_mode: str | None = None, divergence_penalty: float = 1e12) -> None:
-        cfg = configure_env(self, "pickup", config, quick, render_mode, divergence_penalty)
+    def _setup(self, cfg: Any) -> None:
         self.params, self._p = plant.pickup_params(cfg)
         self.dt = cfg.sim.sample_time
         self.substeps = cfg.sim.substeps

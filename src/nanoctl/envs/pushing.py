@@ -40,20 +40,13 @@ damage). ``terminated`` when the stage state leaves ``|x| <= sim.x_bound`` or be
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import (
-    RENDER_MODES,
-    configure_env,
-    figure_rgb,
-    finite_obs,
-)
+from nanoctl.envs._common import ExperimentEnv, figure_rgb, finite_obs
 from nanoctl.errors import ConfigError
 
 __all__ = ["AFMPushingEnv"]
@@ -62,36 +55,28 @@ _NM, _UM = 1e9, 1e6
 _FAR = np.array([1.0, 1.0])  # [m], the particle out of reach while the tip is held at A (as the experiment)
 
 
-class AFMPushingEnv(gym.Env):
+class AFMPushingEnv(ExperimentEnv, experiment="pushing_rl", divergence_penalty=1e9, render_fps=30):
     """Push a nanoparticle from A to B with the AFM tip over a rough, drifting substrate (module docstring).
 
-    Parameters
-    ----------
-    config : mapping, optional
-        Dotted overrides of the ``pushing_rl`` experiment's configuration (``{"sim.push_length": 2e-7}``).
-    quick : bool
-        Start from the experiment's ``QUICK`` configuration (a 200 nm push after 0.05 s at A).
+    Keyword arguments: those of :class:`~nanoctl.envs._common.ExperimentEnv`, on the ``pushing_rl``
+    experiment (``quick``: a 200 nm push after 0.05 s at A), and
+
     drift_compensation : bool
         Shift the reference by the drift compensator (the experiment's compensated cases).
     drive_range : float
         ``|tau - s_d|`` bound [m] that the action ``[-1, 1]`` is scaled to.
-    render_mode : {None, "rgb_array"}
-    divergence_penalty : float
-        Reward of the step at which the state diverged.
     """
 
-    metadata = {"render_modes": RENDER_MODES, "render_fps": 30}
-
-    def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
-                 drift_compensation: bool = True, drive_range: float = 50e-9, render_mode: str | None = None,
-                 divergence_penalty: float = 1e9) -> None:
-        from nanoctl.experiments.pushing_rl import build_plant
-
+    def __init__(self, *, drift_compensation: bool = True, drive_range: float = 50e-9, **kwargs: Any) -> None:
         if not (np.isfinite(drive_range) and drive_range > 0):
             raise ConfigError(f"nanoctl/AFMPushing-v0: `drive_range` must be > 0 m, got {drive_range}.")
-        cfg = configure_env(self, "pushing_rl", config, quick, render_mode, divergence_penalty)
         self.drift_compensation = bool(drift_compensation)
         self.drive_range = float(drive_range)
+        super().__init__(**kwargs)
+
+    def _setup(self, cfg: Any) -> None:
+        from nanoctl.experiments.pushing_rl import build_plant
+
         self.params, self.substrate = build_plant(cfg)
         self._p = plant.pushing_params_vector(self.params)
         sc = cfg.sim

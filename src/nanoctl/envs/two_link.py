@@ -29,20 +29,13 @@ non-finite or leaves ``|x| <= 1e6``, with reward ``-divergence_penalty``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from nanoctl.envs import _plant_step as plant
-from nanoctl.envs._common import (
-    RENDER_MODES,
-    configure_env,
-    figure_rgb,
-    finite_obs,
-)
+from nanoctl.envs._common import ExperimentEnv, figure_rgb, finite_obs
 from nanoctl.errors import ConfigError
 
 __all__ = ["TwoLinkArmEnv"]
@@ -50,25 +43,14 @@ __all__ = ["TwoLinkArmEnv"]
 _X_BOUND = 1e6
 
 
-class TwoLinkArmEnv(gym.Env):
+class TwoLinkArmEnv(ExperimentEnv, experiment="two_link", divergence_penalty=1e9, render_fps=50):
     """Regulation of the paper-5 two-link arm back to ``q = 0`` (module docstring).
 
-    Parameters
-    ----------
-    config : mapping, optional
-        Dotted overrides of the ``two_link`` experiment's configuration (``{"duration_s": 1.5}``).
-    quick : bool
-        Start from the experiment's ``QUICK`` configuration (1.5 s episodes).
-    render_mode : {None, "rgb_array"}
-    divergence_penalty : float
-        Reward of the step at which the state diverged.
+    Keyword arguments: those of :class:`~nanoctl.envs._common.ExperimentEnv`, on the ``two_link``
+    experiment (``quick``: 1.5 s episodes).
     """
 
-    metadata = {"render_modes": RENDER_MODES, "render_fps": 50}
-
-    def __init__(self, *, config: Mapping[str, Any] | None = None, quick: bool = False,
-                 render_mode: str | None = None, divergence_penalty: float = 1e9) -> None:
-        cfg = configure_env(self, "two_link", config, quick, render_mode, divergence_penalty)
+    def _setup(self, cfg: Any) -> None:
         self.dt, self.substeps = cfg.dt, cfg.substeps
         self.Q, self.R = cfg.state_feedback.Q, cfg.state_feedback.R
         self.torque_bound = cfg.torque_bound

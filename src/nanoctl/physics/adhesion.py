@@ -67,6 +67,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import InputError
+from nanoctl.physics._checks import checked_array
+from nanoctl.physics._checks import scalar_or_array as _out
 
 __all__ = [
     "AdhesionEnvironment", "van_der_waals_sphere_plane", "van_der_waals_sphere_sphere", "roughness_factor",
@@ -108,18 +111,8 @@ electrostatic_sphere_k = kernel(_elec_formula)
 
 # ---------------------------------------------------------------- validation helpers
 def _arr(name: str, value: ArrayLike, *, positive: bool = False, nonneg: bool = False) -> NDArray[np.float64]:
-    a = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(a)) and not positive:
-        raise ValueError(f"`{name}` must be finite, got {value!r}.")
-    if positive and not np.all(a > 0):
-        raise ValueError(f"`{name}` must be > 0, got {value!r}.")
-    if nonneg and not np.all(a >= 0):
-        raise ValueError(f"`{name}` must be >= 0, got {value!r}.")
-    return a
-
-
-def _out(a: NDArray[np.float64]) -> NDArray[np.float64] | float:
-    return float(a) if np.ndim(a) == 0 else a
+    # a positive quantity may be +inf here (a sphere at infinite distance feels no force)
+    return checked_array(name, value, positive=positive, nonneg=nonneg, allow_inf=positive)
 
 
 # ---------------------------------------------------------------- public functions
@@ -292,9 +285,9 @@ def kelvin_radius(humidity: ArrayLike, *, temperature: float = 293.15, surface_t
     """
     rh = np.asarray(humidity, dtype=float)
     if not np.all((rh > 0) & (rh < 1)):
-        raise ValueError(f"`humidity` must be in (0, 1), got {humidity!r}.")
+        raise InputError(f"`humidity` must be in (0, 1), got {humidity!r}.")
     if not temperature > 0:
-        raise ValueError(f"`temperature` must be > 0 K, got {temperature}.")
+        raise InputError(f"`temperature` must be > 0 K, got {temperature}.")
     return _out(surface_tension * molar_volume / (GAS_CONSTANT * temperature * np.log(1.0 / rh)))
 
 
@@ -343,7 +336,7 @@ def electrostatic_sphere(diameter: ArrayLike, field: ArrayLike, *, relative_perm
     E = _arr("field", field)
     eps = _arr("relative_permittivity", relative_permittivity, positive=True)
     if not np.all(eps >= 1):
-        raise ValueError(f"`relative_permittivity` must be >= 1, got {relative_permittivity!r}.")
+        raise InputError(f"`relative_permittivity` must be >= 1, got {relative_permittivity!r}.")
     return _out(_elec_formula(d, E, eps))
 
 
@@ -405,17 +398,17 @@ class AdhesionEnvironment:
         for name in ("hamaker_bp", "hamaker_bs", "hamaker_bb", "roughness", "surface_tension", "film_thickness"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"AdhesionEnvironment: `{name}` must be finite and >= 0, got {v}.")
+                raise InputError(f"AdhesionEnvironment: `{name}` must be finite and >= 0, got {v}.")
         if not 0 < self.humidity < 1:
-            raise ValueError(f"AdhesionEnvironment: `humidity` must be in (0, 1), got {self.humidity}.")
+            raise InputError(f"AdhesionEnvironment: `humidity` must be in (0, 1), got {self.humidity}.")
         if not self.temperature > 0 or not self.molar_volume > 0:
-            raise ValueError("AdhesionEnvironment: `temperature` and `molar_volume` must be > 0.")
+            raise InputError("AdhesionEnvironment: `temperature` and `molar_volume` must be > 0.")
         if self.meniscus_radius is not None and not self.meniscus_radius > 0:
-            raise ValueError(f"AdhesionEnvironment: `meniscus_radius` must be > 0 or None, got {self.meniscus_radius}.")
+            raise InputError(f"AdhesionEnvironment: `meniscus_radius` must be > 0 or None, got {self.meniscus_radius}.")
         if not self.relative_permittivity >= 1:
-            raise ValueError(f"AdhesionEnvironment: `relative_permittivity` must be >= 1, got {self.relative_permittivity}.")
+            raise InputError(f"AdhesionEnvironment: `relative_permittivity` must be >= 1, got {self.relative_permittivity}.")
         if not np.isfinite(self.field):
-            raise ValueError(f"AdhesionEnvironment: `field` must be finite, got {self.field}.")
+            raise InputError(f"AdhesionEnvironment: `field` must be finite, got {self.field}.")
 
     @property
     def meniscus(self) -> float:

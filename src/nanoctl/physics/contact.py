@@ -68,6 +68,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import InputError
+from nanoctl.physics._checks import checked_array as _arr
+from nanoctl.physics._checks import scalar_or_array as _out
 from nanoctl.physics.adhesion import (
     capillary_sphere_plane_k,
     electrostatic_sphere_k,
@@ -147,22 +150,6 @@ def contact_forces_k(z_s, z_sub, d, h_set, R_p, A_ps, mu_ps, alpha, k_z):
 
 
 # ---------------------------------------------------------------- validation helpers
-def _arr(name: str, value: ArrayLike, *, positive: bool = False, nonneg: bool = False) -> NDArray[np.float64]:
-    a = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"`{name}` must be finite, got {value!r}.")
-    if positive and not np.all(a > 0):
-        raise ValueError(f"`{name}` must be > 0, got {value!r}.")
-    if nonneg and not np.all(a >= 0):
-        raise ValueError(f"`{name}` must be >= 0, got {value!r}.")
-    return a
-
-
-def _out(a):
-    a = np.asarray(a, dtype=float)
-    return float(a) if a.ndim == 0 else a
-
-
 # ---------------------------------------------------------------- public functions
 def hamaker_in_liquid(h_tip: ArrayLike, h_particle: ArrayLike, h_liquid: ArrayLike) -> NDArray[np.float64] | float:
     """Combined Hamaker constant across the liquid layer, ``sqrt((H_tip - H_liquid)(H_particle - H_liquid))``.
@@ -193,7 +180,7 @@ def hamaker_in_liquid(h_tip: ArrayLike, h_particle: ArrayLike, h_liquid: ArrayLi
     c = _arr("h_liquid", h_liquid, nonneg=True)
     prod = (a - c) * (b - c)
     if np.any(prod < 0):
-        raise ValueError(f"hamaker_in_liquid: (H_tip - H_liquid)(H_particle - H_liquid) must be >= 0, got {prod!r}.")
+        raise InputError(f"hamaker_in_liquid: (H_tip - H_liquid)(H_particle - H_liquid) must be >= 0, got {prod!r}.")
     return _out(np.sqrt(prod))  # Sec. III.A, paper 3
 
 
@@ -215,7 +202,7 @@ def van_der_waals_particle_substrate(hamaker: ArrayLike, radius: ArrayLike, dist
     Returns
     -------
     float or ndarray
-        Force magnitude [N].
+        ``A_vdw`` [N], the magnitude of the pull towards the substrate.
 
     Notes
     -----
@@ -254,7 +241,7 @@ def particle_substrate_adhesion(params: "ContactParams", *, roughness: float) ->
     """
     p = params
     if not roughness >= 0:
-        raise ValueError(f"particle_substrate_adhesion: `roughness` must be >= 0 m, got {roughness}.")
+        raise InputError(f"particle_substrate_adhesion: `roughness` must be >= 0 m, got {roughness}.")
     H = hamaker_in_liquid(p.hamaker_tip, p.hamaker_particle, p.hamaker_liquid)
     a_vdw = van_der_waals_particle_substrate(H, p.radius_particle, p.distance, roughness=roughness)
     a_cap = capillary_sphere_plane_k(p.surface_tension, p.radius_particle, p.distance, p.film_thickness,
@@ -300,10 +287,10 @@ def effective_modulus(e_1: float, nu_1: float, e_2: float, nu_2: float) -> float
     """
     for name, v in (("e_1", e_1), ("e_2", e_2)):
         if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"effective_modulus: `{name}` must be > 0 Pa, got {v}.")
+            raise InputError(f"effective_modulus: `{name}` must be > 0 Pa, got {v}.")
     for name, v in (("nu_1", nu_1), ("nu_2", nu_2)):
         if not 0 <= v <= 0.5:
-            raise ValueError(f"effective_modulus: `{name}` must be in [0, 0.5], got {v}.")
+            raise InputError(f"effective_modulus: `{name}` must be in [0, 0.5], got {v}.")
     return (4.0 / 3.0) / ((1 - nu_1**2) / e_1 + (1 - nu_2**2) / e_2)
 
 
@@ -346,7 +333,7 @@ def jkr_contact(load: float, radius: float, work_of_adhesion: float, modulus: fl
     _arr("modulus", modulus, positive=True)
     a, d = jkr_contact_k(float(load), float(radius), float(work_of_adhesion), float(modulus), bool(printed))
     if math.isnan(a):
-        raise ValueError(f"jkr_contact: load {load} N is below the pull-off load "
+        raise InputError(f"jkr_contact: load {load} N is below the pull-off load "
                          f"{-1.5 * math.pi * radius * work_of_adhesion} N (no contact).")
     return a, d
 
@@ -383,7 +370,7 @@ def static_phase_forces(x_s: float, y_s: float, *, k_x: float, k_y: float, k_z: 
     """
     for name, v in (("k_x", k_x), ("k_y", k_y), ("k_z", k_z)):
         if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"static_phase_forces: `{name}` must be > 0 N/m, got {v}.")
+            raise InputError(f"static_phase_forces: `{name}` must be > 0 N/m, got {v}.")
     F_x = k_x * x_s * math.cos(alpha)  # Eq. (4.2), paper 3
     F_y = k_y * y_s * math.cos(alpha)  # Eq. (4.2), paper 3
     F_z = k_z * math.hypot(x_s, y_s) * math.sin(alpha)  # Eq. (4.2), paper 3
@@ -426,9 +413,9 @@ def sliding_forces(adhesion: float, beta: float, *, indentation: float, radius: 
     _arr("radius", radius, positive=True)
     _arr("mu_ps", mu_ps, nonneg=True)
     if not abs(beta) < math.pi / 2:
-        raise ValueError(f"sliding_forces: `beta` must be in (-pi/2, pi/2) rad, got {beta}.")
+        raise InputError(f"sliding_forces: `beta` must be in (-pi/2, pi/2) rad, got {beta}.")
     if not 0 <= indentation < radius:
-        raise ValueError(f"sliding_forces: `indentation` must be in [0, R_p) m, got {indentation}.")
+        raise InputError(f"sliding_forces: `indentation` must be in [0, R_p) m, got {indentation}.")
     F_ps, F_tp, f_ps, f_tp = sliding_forces_k(float(adhesion), float(beta), float(indentation), float(radius),
                                               float(mu_ps))
     return {"F_ps": F_ps, "F_tp": F_tp, "f_ps": f_ps, "f_tp": f_tp}
@@ -450,7 +437,7 @@ def jamming_angle(mu_ps: float, *, indentation: float = 0.0, radius: float = 1.0
         ``beta_j`` [rad]: sliding needs ``beta < beta_j``.
     """
     if not mu_ps > 0:
-        raise ValueError(f"jamming_angle: `mu_ps` must be > 0, got {mu_ps}.")
+        raise InputError(f"jamming_angle: `mu_ps` must be > 0, got {mu_ps}.")
     q = 1.0 - indentation / radius
     # cos(b) - mu sin(b) = mu q  ->  sqrt(1 + mu^2) cos(b + atan(mu)) = mu q
     return math.acos(mu_ps * q / math.sqrt(1.0 + mu_ps**2)) - math.atan(mu_ps)
@@ -498,7 +485,7 @@ def deflection_from_force(F_z: ArrayLike, *, k_z: float, F_y: ArrayLike = 0.0,
         ``zeta_z`` [m].
     """
     if not k_z > 0 or not k_yz > 0:
-        raise ValueError(f"deflection_from_force: `k_z` and `k_yz` must be > 0 N/m, got {k_z}, {k_yz}.")
+        raise InputError(f"deflection_from_force: `k_z` and `k_yz` must be > 0 N/m, got {k_z}, {k_yz}.")
     cross = 0.0 if math.isinf(k_yz) else np.asarray(F_y, float) / k_yz
     return _out(np.asarray(F_z, float) / k_z + cross)  # Eq. (4.5), paper 3
 
@@ -519,7 +506,7 @@ def force_from_deflection(zeta_z: ArrayLike, *, k_z: float) -> NDArray[np.float6
         ``F_z^c`` [N].
     """
     if not k_z > 0:
-        raise ValueError(f"force_from_deflection: `k_z` must be > 0 N/m, got {k_z}.")
+        raise InputError(f"force_from_deflection: `k_z` must be > 0 N/m, got {k_z}.")
     return _out(k_z * np.asarray(zeta_z, float))  # Eq. (4.5), paper 3
 
 
@@ -559,11 +546,11 @@ def pushing_angle(h_set: float, z_s: ArrayLike, z_sub: ArrayLike, *, indentation
     ~ asin((h_set - z_s - z_sub + d) / R_p)``, Eq. (4.8), paper 3.
     """
     if not radius > 0:
-        raise ValueError(f"pushing_angle: `radius` must be > 0 m, got {radius}.")
+        raise InputError(f"pushing_angle: `radius` must be > 0 m, got {radius}.")
     extra = zeta_z * math.cos(alpha) if exact else 0.0
     arg = (h_set - np.asarray(z_s, float) - np.asarray(z_sub, float) + indentation + extra) / radius  # Eq. (4.8)
     if np.any(np.abs(arg) > 1):
-        raise ValueError(f"pushing_angle: (h_set - z_s - z_sub + d)/R_p must be in [-1, 1], got {arg!r} "
+        raise InputError(f"pushing_angle: (h_set - z_s - z_sub + d)/R_p must be in [-1, 1], got {arg!r} "
                          "(the tip is above or below the particle: no contact).")
     return _out(np.arcsin(arg))
 
@@ -610,16 +597,16 @@ class ContactParams:
         for name in ("radius_particle", "radius_tip", "distance", "meniscus_radius", "modulus", "k_z"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"ContactParams: `{name}` must be > 0, got {v}.")
+                raise InputError(f"ContactParams: `{name}` must be > 0, got {v}.")
         for name in ("hamaker_tip", "hamaker_particle", "hamaker_liquid", "surface_tension", "film_thickness",
                      "mu_ps", "mu_tp", "work_of_adhesion"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"ContactParams: `{name}` must be >= 0, got {v}.")
+                raise InputError(f"ContactParams: `{name}` must be >= 0, got {v}.")
         if not 0 <= self.alpha < math.pi / 2:
-            raise ValueError(f"ContactParams: `alpha` must be in [0, pi/2) rad, got {self.alpha}.")
+            raise InputError(f"ContactParams: `alpha` must be in [0, pi/2) rad, got {self.alpha}.")
         if (self.hamaker_tip - self.hamaker_liquid) * (self.hamaker_particle - self.hamaker_liquid) < 0:
-            raise ValueError("ContactParams: (H_tip - H_liquid)(H_particle - H_liquid) must be >= 0.")
+            raise InputError("ContactParams: (H_tip - H_liquid)(H_particle - H_liquid) must be >= 0.")
 
     @property
     def hamaker(self) -> float:
