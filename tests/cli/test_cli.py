@@ -102,3 +102,16 @@ def test_set_with_a_section_named_like_an_experiment():
     assert resolve_config(rl, quick=False, overrides=items, running=both).drift.speed == 2e-10
     with pytest.raises(ConfigError, match="unknown configuration key 'drift.prediction'"):
         resolve_config(rl, quick=False, overrides=items, running=("pushing_rl",))
+
+
+def test_list_into_a_closed_pipe_stops_quietly():
+    """`nanoctl list | head -1`: the reader closes the pipe early; no traceback, status 141 (128 + SIGPIPE)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "nanoctl", "list"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # as `head` does once it has its lines, here before the first write
+    with proc.stderr:
+        err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141
+    assert "Traceback" not in err and err == ""

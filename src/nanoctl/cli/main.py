@@ -287,6 +287,10 @@ def main(argv: list[str] | None = None) -> int:
         except NanoctlError as exc:
             sys.stderr.write(f"nanoctl: error: {exc}\n")
             return 2
+        except BrokenPipeError:  # the reader went away (`nanoctl list | head`): stop quietly, as cat does
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes stdout at exit
+            return 141  # 128 + SIGPIPE, the shell's status for a command ended by a closed pipe
         except BaseException as exc:
             if not is_interrupt(exc):
                 raise

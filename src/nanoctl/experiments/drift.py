@@ -34,17 +34,10 @@ from nanoctl.drift.predictor import (ConstantVelocityPredictor, KalmanCVPredicto
                                      one_step_predictions)
 from nanoctl.drift.reconstruction import sinc_reconstruct
 from nanoctl.drift.simulate import DriftModel, shifted_sequence, simulate_sequence
-from nanoctl.experiments.registry import claim
+from nanoctl.experiments.registry import claim, describe
 
 NAME = "drift"
-TITLE = "AFM thermal drift: block phase correlation, NN prediction and sinc reconstruction"
-PAPER = "paper 2"
-PLANTS = {"afm_drift": "simulated AFM: surfaces, scans, drift (constant, varying, random walk), manipulation"}
-CONTROLLERS = {
-    "drift_ours": "block phase correlation, candidates+MSE, MAD rejection, sub-pixel, coarse-to-fine (ours)",
-    "drift_paper": "block phase correlation as printed: integer pixels, mean and threshold, Sec. III.B, paper 2",
-    "drift_nn": "two-layer NN one-step drift predictor, N=8, 50 tanh units, LM, Sec. IV, paper 2",
-}
+TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
 
 PAPER_MEAN_NM = 1.62  # Sec. IV, paper 2
 PAPER_PEAK_NM = 6.88  # Sec. IV, paper 2

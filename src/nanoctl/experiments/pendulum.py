@@ -37,27 +37,14 @@ from nanoctl.control.linear import lqr_gain
 from nanoctl.control.optimum import ilqr
 from nanoctl.experiments._paper5 import (CriticSettings, ObserverSettings, map_trials, run_critic_trial,
                                          run_linear_trial, settle_index, summarize_costs)
-from nanoctl.experiments.registry import claim
+from nanoctl.experiments.registry import claim, describe
 from nanoctl.plants.pendulum import PendulumParams, pendulum_dynamics
 from nanoctl.sim.cost import discounted_cost
 from nanoctl.sim.noise import UniformNoise
 from nanoctl.sim.trajectory import Trajectory
 
 NAME = "pendulum"
-TITLE = "Pendulum swing-up and balance with the online adaptive critic"
-PAPER = "paper 5"
-PLANTS = {"pendulum": "Eq. (55), paper 5: d omega/dt = 3/(4 m l^2)(F + m g l sin theta)"}
-CONTROLLERS = {
-    "state_feedback": "online model-learning adaptive critic (ours): RLS model, Bellman-swept critic, greedy action",
-    "output_feedback": "the same on the angle only (learned-model predictor, angle correction)",
-    "state_feedback_tracking": "previous working variant of paper 5's critic (filtered error, residual gradient)",
-    "output_feedback_tracking": "previous working variant on the residual NN observer",
-    "state_feedback_as_printed": "Eq. (9), (15), (16), (24), (28), paper 5, exactly as printed",
-    "output_feedback_as_printed": "Eq. (36), (45)-(48), (52), paper 5, exactly as printed",
-    "lqr": "LQR (python-control dlqr) on the ZOH linearisation at upright, saturated",
-    "zero_control": "F = 0 for ever",
-    "optimum": "iLQR finite-horizon optimum with the known model (noise-free)",
-}
+TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
 
 #: Working state-feedback settings (each departure is a Deviation in the controller module).
 #: alpha_a = 1: condition (32) asks alpha_a |phi_a|^2 < g_min/g_max^2 ~ 1/(lam T) = 40 for the

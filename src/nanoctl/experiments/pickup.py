@@ -28,7 +28,7 @@ from nanoctl.control.pickup_adaptive import step_k as adaptive_step
 from nanoctl.control.pickup_critic import step_k as critic_step
 from nanoctl.control.pickup_pd import step_k as pd_step
 from nanoctl.control.pickup_robust import step_k as robust_step
-from nanoctl.experiments.registry import claim
+from nanoctl.experiments.registry import claim, describe
 from nanoctl.observers.high_gain import HighGainObserver
 from nanoctl.physics.adhesion import AdhesionEnvironment
 from nanoctl.plants.pickup import PickupParams, detachment_force, detect_events, gap, step_plant
@@ -36,16 +36,7 @@ from nanoctl.sim.noise import DualToneNoise
 from nanoctl.sim.trajectory import Trajectory
 
 NAME = "pickup"
-TITLE = "Micro-sphere pick-up in a MEMS: PD, robust, adaptive critic NN, and output feedback (HGO)"
-PAPER = "paper 1"
-PLANTS = {"pickup": "probe lowered onto a micro-sphere on a substrate, Eqs. (4.1)-(4.5), paper 1"}
-CONTROLLERS = {
-    "pd": "PD on the filtered error, Sec. VI, paper 1",
-    "robust": "robust saturated controller, Eqs. (5.15), (5.20)-(5.24), paper 1",
-    "critic": "adaptive critic NN, Eqs. (5.29)-(5.30), (5.41)-(5.42), paper 1",
-    "critic_hgo": "critic NN with high-gain observer, Eqs. (5.57)-(5.60), paper 1",
-    "adaptive": "ours: e-modification adaptive NN that learns F(X), same actuator bound",
-}
+TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
 CONTROLLER_IDS = {"pd": 0, "robust": 1, "critic": 2, "critic_hgo": 2, "adaptive": 3}
 PAPER_TABLE1 = {"pd": 539.45, "robust": 231.63, "critic": 168.75}
 COST_UNITS = {

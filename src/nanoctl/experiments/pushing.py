@@ -45,7 +45,7 @@ from pydantic import Field
 from nanoctl._jit import kernel
 from nanoctl.config import StrictModel
 from nanoctl.control.nn_force import NNForceConfig, band_gains, init as nn_init
-from nanoctl.experiments.registry import claim
+from nanoctl.experiments.registry import claim, describe
 from nanoctl.physics.contact import ContactParams
 from nanoctl.plants.piezo_stage import PiezoStageParams
 from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params
@@ -55,12 +55,7 @@ from nanoctl.sim.pushing_rl_loop import run_pushing_force_loop
 from nanoctl.sim.trajectory import Trajectory
 
 NAME = "pushing"
-TITLE = "AFM nanoparticle pushing: NN adaptive force control with embedded drift compensation"
-PAPER = "paper 3"
-PLANTS = {"afm_pushing": "three-axis piezo stage (4.9) + JKR/sliding tip-particle-substrate contact (4.1)-(4.8) "
-                         "+ quasi-static particle + drift (6.1)"}
-CONTROLLERS = {"pd": "PD on the filtered tracking error (5.1) with the stage model, no contact model (Figs. 6-7)",
-               "nn": "NN adaptive force controller (5.13)/(5.15), force loop K_f zeta_e, zeta_d = 12.77 nm (Fig. 8)"}
+TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
 
 CASE_NAMES = ("pd_flat", "pd_rough", "nn_flat", "nn_rough", "nn_drift_uncompensated", "nn_drift_truth",
               "nn_drift_compensator", "nn_drift_images", "nn_rough_decade", "pd_flat_fast", "pd_rough_fast")

@@ -66,7 +66,7 @@ from nanoctl.control import adaptive_critic as ac
 from nanoctl.control.gain_check import check_theorem1, input_gain_range
 from nanoctl.control.nn_force import NNForceConfig, band_gains
 from nanoctl.control.nn_force import init as nn_init
-from nanoctl.experiments.registry import claim
+from nanoctl.experiments.registry import claim, describe
 from nanoctl.nn.approximator import hidden
 from nanoctl.numerics.integrators import rk4_zoh_of
 from nanoctl.physics.contact import ContactParams
@@ -78,15 +78,7 @@ from nanoctl.sim.pushing_rl_loop import run_pushing_nn_loop, run_pushing_rl_loop
 from nanoctl.sim.trajectory import Trajectory
 
 NAME = "pushing_rl"
-TITLE = "Online reinforcement-learning (adaptive critic) control of AFM pushing with drift compensation"
-PAPER = "paper 4"
-PLANTS = {"afm_pushing": "paper-3 pushing plant (stage (4), contact, particle, drift) in the filtered-error "
-                         "form (5)-(7), paper 4, T = 1e-5 s"}
-CONTROLLERS = {
-    "online_rl": "adaptive critic (13)/(33), (20)/(29), paper 4 = paper-5 kernels; working variant",
-    "online_rl_as_printed": "the same with Table 1 and (29), (33) exactly as printed",
-    "traditional_nn": "NN force controller (5.13)/(5.15), paper 3, discretized at T",
-}
+TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
 
 CASES = ("online_rl", "online_rl_as_printed", "traditional_nn", "online_rl_no_drift_comp",
          "traditional_nn_no_drift_comp")

@@ -2,10 +2,11 @@
 
 An experiment is a module ``nanoctl.experiments.<name>`` that defines
 
-- ``NAME``, ``TITLE``, ``PAPER`` (e.g. ``"paper 5"``),
+- ``NAME``, and ``TITLE``, ``PAPER`` (e.g. ``"paper 5"``), ``PLANTS`` and ``CONTROLLERS`` (dicts
+  name -> one-line description, for ``nanoctl list``) from its entry in ``catalog.toml``
+  (:func:`describe`),
 - ``Config``: a :class:`nanoctl.config.StrictModel` whose defaults are the paper's set-up,
 - ``QUICK``: a dict of dotted overrides applied by ``--quick`` (shortened smoke run),
-- ``PLANTS`` and ``CONTROLLERS``: dicts name -> one-line description (for ``nanoctl list``),
 - ``run(cfg, out, *, seed, progress) -> dict``: does the work, writes data files and
   figures under ``out`` and returns the summary. The summary holds the experiment's own
   fields plus ``claims`` (list of :func:`claim` dicts), optionally ``tables``
@@ -37,6 +38,7 @@ import shutil
 import sys
 import threading
 import time
+import tomllib
 import traceback
 from pathlib import Path
 from types import ModuleType
@@ -49,7 +51,7 @@ from nanoctl.config import apply_overrides, validate
 from nanoctl.errors import ConfigError, NanoctlError
 from nanoctl.sim.trajectory import provenance
 
-__all__ = ["EXPERIMENTS", "available", "load", "claim", "run_experiment", "to_jsonable", "Progress",
+__all__ = ["EXPERIMENTS", "available", "load", "claim", "describe", "run_experiment", "to_jsonable", "Progress",
            "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale",
            "write_interrupted_summary"]
 
@@ -77,6 +79,17 @@ def load(name: str) -> ModuleType:
         raise ConfigError(f"unknown experiment {name!r}{suggest(str(name), available())}; "
                           f"available: {', '.join(available())}.")
     return importlib.import_module(EXPERIMENTS[name])
+
+
+_CATALOG = Path(__file__).with_name("catalog.toml")
+
+
+def describe(name: str) -> tuple[str, str, dict[str, str], dict[str, str]]:
+    """``(title, paper, plants, controllers)`` of experiment ``name`` from ``catalog.toml`` (one place for
+    what ``nanoctl list`` prints; the dicts keep the file's order)."""
+    with _CATALOG.open("rb") as fh:
+        entry = tomllib.load(fh)[name]
+    return entry["title"], entry["paper"], dict(entry["plants"]), dict(entry["controllers"])
 
 
 def claim(claim: str, paper: Any, ours: Any, holds: bool | None, explanation: str) -> dict[str, Any]:

@@ -34,7 +34,7 @@ from nanoctl.control.linear import lqr_gain, pd_gain
 from nanoctl.control.optimum import ilqr
 from nanoctl.experiments._paper5 import (CriticSettings, ObserverSettings, map_trials, run_critic_trial,
                                          run_linear_trial, settle_index, summarize_costs)
-from nanoctl.experiments.registry import claim
+from nanoctl.experiments.registry import claim, describe
 from nanoctl.plants.two_link import (TwoLinkParams, two_link_dynamics, two_link_gravity, two_link_gravity_of_state,
                                      two_link_mass)
 from nanoctl.sim.cost import discounted_cost
@@ -42,17 +42,7 @@ from nanoctl.sim.noise import UniformNoise
 from nanoctl.sim.trajectory import Trajectory
 
 NAME = "two_link"
-TITLE = "Two-link planar arm regulated back to zero with the online adaptive critic"
-PAPER = "paper 5"
-PLANTS = {"two_link": "Eq. (56), paper 5: M(q) q'' + V(q, q') + G(q) = tau, point masses"}
-CONTROLLERS = {
-    "state_feedback": "adaptive critic, working variant (filtered error, kv feedback, residual-gradient critic)",
-    "output_feedback": "adaptive critic on the residual NN observer",
-    "pd_gravity": "PD plus exact gravity compensation G(q) (model-based baseline)",
-    "lqr": "LQR (python-control dlqr) on the linearisation at q = 0 plus G(q) feed-forward",
-    "optimum": "iLQR optimum of the cost charged that enters and holds the band by the working settling time",
-    "optimum_free": "the same cost without the band: free to stay off zero",
-}
+TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
 
 #: Working settings. alpha_a = 0.5: (32) asks alpha_a |phi_a|^2 < g_min/g_max^2 ~ 9 here
 #: (g = lam T M^-1); alpha_a |phi_a|^2 <= 5 sits inside. J-bar weight 0: with r(k) ~ R |G(0)|^2 ~ 6600
