@@ -65,6 +65,8 @@ def test_signal_stops_the_whole_run(tmp_path, wait_for, delay, sig, stopped):
     if stopped == "pendulum":
         assert not (out / "two_link").exists()  # nothing after the interrupted experiment
     assert "[nanoctl] report" not in rest and ": ok in" not in rest.split(stopped)[-1]
+    report = (out / "report.md").read_text()  # rewritten on the way out, by the main thread or the watchdog
+    assert f"## {stopped}:" in report and "interrupted" in report
 
 
 def test_keyboard_interrupt_inside_compiled_code_is_recognised():

@@ -18,11 +18,24 @@ import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["handle_signals", "exit_status", "claim_exit", "GRACE_S"]
+__all__ = ["handle_signals", "exit_status", "claim_exit", "at_forced_exit", "GRACE_S"]
 
 #: Seconds the main thread gets to stop by itself before the watchdog ends the process.
 GRACE_S = 1.2
 _WATCHDOG: dict[str, threading.Timer | None] = {"timer": None}
+
+
+_AT_FORCED_EXIT: list = []  # what the watchdog still writes before it ends the process (e.g. the report)
+
+
+@contextlib.contextmanager
+def at_forced_exit(write) -> Iterator[None]:
+    """While the block runs, a forced exit (the watchdog) calls ``write()`` after the interrupted summary."""
+    _AT_FORCED_EXIT.append(write)
+    try:
+        yield
+    finally:
+        _AT_FORCED_EXIT.remove(write)
 
 
 _EXIT_LOCK = threading.Lock()
@@ -49,6 +62,9 @@ def _force_exit(signum: int) -> None:
 
     with contextlib.suppress(Exception):
         write_interrupted_summary()
+    for write in list(_AT_FORCED_EXIT):  # e.g. the report of what ran, with the interrupted experiment
+        with contextlib.suppress(Exception):
+            write()
     with contextlib.suppress(Exception):
         sys.stderr.write(f"nanoctl: interrupted ({'SIGTERM' if signum == signal.SIGTERM else 'Ctrl-C'}); "
                          "the stopped experiment's summary says status: interrupted\n")

@@ -112,8 +112,9 @@ def _present_summaries(out: Path, ran: list[dict]) -> list[dict]:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from nanoctl._jit import first_run_notice
+    from nanoctl.cli._interrupt import at_forced_exit
     from nanoctl.cli._output import check_out_dir, make_out_dir
-    from nanoctl.experiments.registry import Progress, available, load, resolve_config, run_experiment
+    from nanoctl.experiments.registry import Progress, available, is_interrupt, load, resolve_config, run_experiment
     from nanoctl.experiments.report import write_report
 
     names = _unique(args.names) or available()
@@ -132,16 +133,18 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if notice:
         progress.log(f"[nanoctl] {notice}")
     try:
-        for n in names:
-            progress.log(f"[nanoctl] {n} ...")
-            s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set, progress=progress,
-                               cfg=cfgs[n])
-            progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
-                         + (f" ({s['message']})" if s["message"] else ""))
-            summaries.append(s)
-            write_report(out, _present_summaries(out, summaries))  # keep what we have after every experiment
-    except KeyboardInterrupt:
-        _write_report_quietly(out, summaries)
+        with at_forced_exit(lambda: _write_report_quietly(out, summaries)):  # the watchdog's way out too
+            for n in names:
+                progress.log(f"[nanoctl] {n} ...")
+                s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set,
+                                   progress=progress, cfg=cfgs[n])
+                progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
+                             + (f" ({s['message']})" if s["message"] else ""))
+                summaries.append(s)
+                write_report(out, _present_summaries(out, summaries))  # keep what we have after every experiment
+    except BaseException as exc:  # an interrupt may arrive wrapped (numba's compiler, a worker thread)
+        if is_interrupt(exc):
+            _write_report_quietly(out, summaries)
         raise
     md, _ = write_report(out, _present_summaries(out, summaries))
     progress.log(f"[nanoctl] report: {md}")
