@@ -99,23 +99,50 @@ def test_observer_claim_uses_the_measured_error():
     assert c["holds"] is False
 
 
-def test_two_link_near_optimal_judges_both_designs():
-    cfg = two_link.Config()
+def _arm_inputs():
+    def r(settled=20, ratio=1.2, fe=0.03, ts=1.1):
+        return {"trials": 20, "settled": settled, "final_error_deg": fe, "diverged": 0, "cost_ratio_to_optimum": ratio,
+                "settling_time_s": ts if settled == 20 else None}
 
-    def r(settled=20, ratio=1.2, fe=0.03):
-        return {"trials": 20, "settled": settled, "final_error_deg": fe, "diverged": 0, "cost_ratio_to_optimum": ratio}
-
-    rows = {"state_feedback": r(), "output_feedback": r(ratio=2.0), "state_feedback_as_printed": r(0, None, 81.0),
+    rows = {"state_feedback": r(), "output_feedback": r(ratio=2.0), "state_feedback_tracking": r(ratio=46.0, ts=2.2),
+            "output_feedback_tracking": r(ratio=46.3, ts=2.2), "state_feedback_as_printed": r(0, None, 81.0),
             "output_feedback_as_printed": r(0, None, 81.0), "pd_gravity": r(ratio=3.0), "lqr": r(0, 0.9, 9.9),
-            "optimum": {"band": {"settle_by_s": 2.2}, "converged": True},
+            "optimum": {"band": {"settle_by_s": 1.11, "weight": 2e7}, "converged": True},
             "optimum_free": {"final_error_deg": 11.7}}
     t1 = [_cond("Eq. (35)", "gamma", 0.5, 0.5, 1e9)]
     gains = {"state_feedback_as_printed": {"theorem1": t1}}
-    c = _by_start(two_link._claims(cfg, rows, gains), "Both designs reach the target")
+    ablation = {"working": {"trials": 20, "settled": 20, "cost_band": 1.6e5},
+                "critic_off": {"trials": 20, "settled": 0, "cost_band": 3.4e9}}
+    return rows, gains, ablation
+
+
+def test_two_link_near_optimal_judges_both_designs():
+    cfg = two_link.Config()
+    rows, gains, ab = _arm_inputs()
+    start = "Both designs reach the target with low cost (near optimal): our"
+    c = _by_start(two_link._claims(cfg, rows, gains, ab), start)
     assert c["holds"] is False and "output feedback 2" in c["ours"]
+    assert "Over the threshold: output feedback." in c["explanation"]
     rows["output_feedback"]["cost_ratio_to_optimum"] = 1.4
-    assert _by_start(two_link._claims(cfg, rows, gains), "Both designs reach the target")["holds"] is True
+    c = _by_start(two_link._claims(cfg, rows, gains, ab), start)
+    assert c["holds"] is True and "Over the threshold" not in c["explanation"] and "from 1.11 s" in c["ours"]
     rows["state_feedback"]["cost_ratio_to_optimum"] = None
-    assert _by_start(two_link._claims(cfg, rows, gains), "Both designs reach the target")["holds"] is None
-    c = _by_start(two_link._claims(cfg, rows, gains), "State feedback brings the arm back to zero (Fig. 6): the scheme")
+    assert _by_start(two_link._claims(cfg, rows, gains, ab), start)["holds"] is None
+    c = _by_start(two_link._claims(cfg, rows, gains, ab), "State feedback brings the arm back to zero (Fig. 6): the scheme")
     assert c["holds"] is False and "20 of 20 not within 0.2 deg" in c["explanation"]
+    c = _by_start(two_link._claims(cfg, rows, gains, ab), "The scheme of paper 5 (previous working variant) is near")
+    assert c["holds"] is False and "46" in c["ours"]
+
+
+def test_two_link_claims_follow_the_settings_and_the_ablation():
+    rows, gains, ab = _arm_inputs()
+    cfg = validate(two_link.Config, {"model_learning": {"settle_time_s": 1.4, "input_gain_factor": 2.0}})
+    claims = two_link._claims(cfg, rows, gains, ab)
+    sf = _by_start(claims, "State feedback brings the arm back to zero (Fig. 6): our working")
+    assert "holding the band from 1.4 s" in sf["explanation"] and "a factor 2 of the true" in sf["explanation"]
+    assert "mean settling time 1.1 s" in sf["ours"]
+    c = _by_start(claims, "The critic improves the control")
+    assert c["holds"] is True and "0/20 settled" in c["ours"] and "weight 2e+07" in c["explanation"]
+    ab["critic_off"]["cost_band"] = 1.62e5  # only 1.25 % dearer: below the 5 % threshold
+    c = _by_start(two_link._claims(cfg, rows, gains, ab), "The critic improves the control")
+    assert c["holds"] is False and "+1.25 %" in c["ours"]

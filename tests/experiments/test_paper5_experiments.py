@@ -77,9 +77,18 @@ def test_two_link_quick(tmp_path):
     assert c["state_feedback"]["final_error_deg"] < 2.0
     assert c["pd_gravity"]["final_error_deg"] < 0.5
     assert np.isfinite(c["optimum_free"]["cost_beyond_gravity"]) and c["optimum_free"]["converged"]
-    # QUICK (1.5 s): the working controller does not settle, so there is no band optimum and no ratio
-    if c["state_feedback"]["settling_time_s"] is None:
-        assert "optimum" not in c and c["state_feedback"]["cost_ratio_to_optimum"] is None
+    # QUICK (1.5 s): our design settles near its 1 s goal; the band optimum converged and held the band
+    assert c["optimum"]["converged"] and c["optimum"]["band"]["band_held"]
+    assert c["optimum"]["band"]["settle_by_s"] == max(c["state_feedback"]["settling_time_s"],
+                                                      c["output_feedback"]["settling_time_s"])
+    for name in ("state_feedback", "output_feedback"):
+        assert c[name]["settled"] == c[name]["trials"] and 1.0 < c[name]["settling_time_s"] < 1.3
+        # near optimal, and not below the optimum (noise aside, no controller beats it)
+        assert 0.98 < c[name]["cost_ratio_to_optimum"] < 1.5
+    # the critic matters: without it the arm is not brought back and the optimum's objective is far higher
+    ab = s["ablation"]
+    assert ab["critic_off"]["settled"] == 0 and ab["critic_off"]["cost_band"] > 1.05 * ab["working"]["cost_band"]
+    assert s["gain_conditions"]["state_feedback"]["applies"] is False
 
 
 def test_threaded_trials_equal_sequential():

@@ -25,10 +25,14 @@ Eq. (3), paper 5. The input gain starts at a guess (by default a factor 2 below 
    Riccati equation, by the doubling algorithm). It is recomputed whenever the learned input gain moved by
    more than ``model_tol`` (relative) since the last time (the drift enters through ``G_hat`` only).
 4. **Action**: ``v(k) = argmin_v R |v|^2 + V_{k+1}(A x + B_v v) = -K_k x``,
-   ``tau(k) = sat(G_hat(q) + v(k))``.
+   ``tau(k) = sat(G_hat(q) + v(k))``; ``tau(0) = 0`` (before the first sample there is no model).
 5. **Output feedback** (angles measured only): the learned model predicts the state, the measured angles
-   correct the velocity, ``q'_hat += (L/T) (q - q_hat^-)``; the model learns from the estimates (certainty
-   equivalence), as in the pendulum design.
+   correct the velocity, ``q'_hat += (L/T) (q - q_hat^-)`` (L = 1: ``q'_hat(k) = (q(k) - q(k-1))/T + dq'/2``,
+   the constant-acceleration estimate). The model learns from the measured angles alone, by the second
+   difference ``q(k) - 2 q(k-1) + q(k-2) = (T/2) (dq'(k-1) + dq'(k-2))`` (exact for constant acceleration
+   over each sample), i.e. the features ``phi(k-1) + phi(k-2)``; the first sample uses ``q'(0) = 0``
+   (the arm starts at rest). Unlike the pendulum design it does not learn from its own velocity estimates:
+   that loop (certainty equivalence) ran away in the first samples, when the drift is still unknown.
 
 ``critic_on = False`` (the ``critic_off`` ablation) removes the critic's influence on the action:
 ``V_{k+1}`` is replaced by the next stage cost ``Q_{k+1} |q(k+1)|^2`` of the learned model, everything else equal.
@@ -54,7 +58,7 @@ from numpy.typing import NDArray
 from nanoctl._jit import kernel
 from nanoctl.numerics.integrators import rk4_zoh_into
 
-__all__ = ["ArmModelLearningConfig", "arm_loop", "run_trial", "true_velocity_map", "N_FEATURES"]
+__all__ = ["ArmModelLearningConfig", "arm_loop", "run_trial", "N_FEATURES"]
 
 N_FEATURES = 5  # length of phi = [1, q1, q2, tau1/u_max, tau2/u_max]
 
@@ -434,10 +438,3 @@ def run_trial(dyn, p: NDArray[np.float64], cfg: ArmModelLearningConfig, *, x0: N
     return {"t": np.arange(n + 1) * cfg.dt, "X": X[:n + 1], "U": U[:n], "Xhat": Xhat[:n], "G_hat": Gh[:n],
             "replans": rep[:n], "model_error": merr[:n], "W": W, "n_done": n, "diverged": n < n_steps}
 
-
-def true_velocity_map(dyn, p: NDArray[np.float64], x: NDArray[np.float64], u: NDArray[np.float64], *, dt: float,
-                      substeps: int) -> NDArray[np.float64]:
-    """``q'(k+1) - q'(k)`` of the plant's RK4 ZOH map from ``x`` under ``u`` (the target the model learns)."""
-    from nanoctl.numerics.integrators import rk4_zoh
-
-    return np.asarray(rk4_zoh(dyn, 0.0, np.asarray(x, float), np.asarray(u, float), p, dt, substeps))[2:] - x[2:]

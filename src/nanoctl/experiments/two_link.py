@@ -120,6 +120,7 @@ class Config(StrictModel):
     pd_kp: float = Field(300.0, ge=0)  # [N m/rad]
     pd_kd: float = Field(60.0, ge=0)  # [N m s/rad]
     optimum_max_iter: int = Field(200, ge=1, le=100000)  # [-], iteration cap of each iLQR optimum (the cost baseline)
+    band_bisections: int = Field(3, ge=0, le=50)  # [-], bisections of log(weight) once a weight holds the band
     band_weights: list[float] = [1e5, 10**5.5, 1e6, 10**6.5, 1e7, 10**7.5, 1e8, 10**8.5, 1e9]  # [-], error-weight factors after the settling time, tried in turn (each warm-started from the last)
     workers: int = Field(2, ge=1, le=64)  # worker processes for independent trials (results do not depend on it)
 
@@ -352,6 +353,23 @@ def _band_optimum(cfg: Config, t_s: float, guesses: list[np.ndarray]):
         if held < cfg.settle_band_deg:
             break
     info["band_held"] = bool(info["weights_tried"][-1]["max_error_after_deg"] < cfg.settle_band_deg)
+    tried = info["weights_tried"]
+    if info["band_held"] and len(tried) > 1:
+        # bisection on log(weight) between the last weight that missed the band and the first that held it:
+        # the cheapest optimum that holds the band (a heavier weight than needed costs more torque)
+        lo, hi = np.log(tried[-2]["weight"]), np.log(tried[-1]["weight"])
+        for _ in range(cfg.band_bisections):
+            wgt = float(np.exp(0.5 * (lo + hi)))
+            qw = np.ones(n + 1)
+            qw[k_s:] = wgt
+            cand = ilqr(two_link_dynamics, p, x0, initial_guesses=[opt.U], q_weights=qw, **common)
+            held = float(np.rad2deg(np.max(np.abs(cand.X[k_s:, :2]))))
+            tried.append({"weight": wgt, "max_error_after_deg": held, "converged": cand.converged,
+                          "iterations": cand.iterations})
+            if held < cfg.settle_band_deg and cand.converged:
+                opt, info["weight"], hi = cand, wgt, np.log(wgt)
+            else:
+                lo = np.log(wgt)
     return opt, info
 
 
@@ -368,9 +386,11 @@ def _step_times(cfg: Config, n: int, seed: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         r = aml.run_trial(two_link_dynamics, p, mlc, x0=x0, n_steps=n, dist=dist, **kw)
         el = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        aml.run_trial(two_link_dynamics, p, mlc, x0=x0, n_steps=1, dist=dist[:1], **kw)
-        el1 = time.perf_counter() - t0
+        el1 = np.inf
+        for _ in range(5):  # the first sample computes the critic from scratch: the slowest; best of 5
+            t0 = time.perf_counter()
+            aml.run_trial(two_link_dynamics, p, mlc, x0=x0, n_steps=1, dist=dist[:1], **kw)
+            el1 = min(el1, time.perf_counter() - t0)
         out[name] = {"step_time_ms_mean": 1e3 * el / max(r["n_done"], 1), "step_time_ms_first": 1e3 * el1,
                      "critic_recomputations": int(np.sum(r["replans"])), "sample_time_ms": 1e3 * cfg.dt}
     return out
