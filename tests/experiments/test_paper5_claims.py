@@ -143,6 +143,13 @@ def test_two_link_claims_follow_the_settings_and_the_ablation():
     assert "mean settling time 1.1 s" in sf["ours"]
     c = _by_start(claims, "The critic improves the control")
     assert c["holds"] is True and "0/20 settled" in c["ours"] and "weight 2e+07" in c["explanation"]
+    obs = {"output_feedback": {"velocity_error_rms_rad_s": 3e-4, "velocity_error_relative": 0.0015},
+           "output_feedback_tracking": {"velocity_error_rms_rad_s": 0.02, "velocity_error_relative": 0.1}}
+    c = _by_start(two_link._claims(cfg, rows, gains, ab, obs), "The observer estimates the unmeasured states")
+    assert c["holds"] is True and "0.15 % of the peak" in c["ours"] and "previous variant's NN observer 0.02" in c["ours"]
+    obs["output_feedback"]["velocity_error_relative"] = 0.08
+    c = _by_start(two_link._claims(cfg, rows, gains, ab, obs), "The observer estimates the unmeasured states")
+    assert c["holds"] is False and "8 % of the peak" in c["ours"]
     ab["critic_off"]["cost_band"] = 1.62e5  # only 1.25 % dearer: below the 5 % threshold
     c = _by_start(two_link._claims(cfg, rows, gains, ab), "The critic improves the control")
     assert c["holds"] is False and "+1.25 %" in c["ours"]

@@ -224,6 +224,7 @@ def _row(met: list[dict]) -> dict[str, Any]:
 
 
 NEAR_OPTIMAL_RATIO = 1.5  # the claims' threshold (ours) on the ratio to the band optimum
+OBSERVER_TOL = 0.05  # 'the observer estimates the state' (ours): RMS velocity error below this fraction of the peak
 
 
 def _conds_text(conds: list[dict]) -> str:
@@ -232,7 +233,8 @@ def _conds_text(conds: list[dict]) -> str:
     return "; ".join(bad) if bad else "all hold"
 
 
-def _claims(cfg: Config, rows: dict, gains: dict, ablation: dict | None = None) -> list[dict]:
+def _claims(cfg: Config, rows: dict, gains: dict, ablation: dict | None = None,
+            observer: dict | None = None) -> list[dict]:
     """Claims of paper 5 on the arm, each verdict and explanation computed from this run's numbers."""
     sf, of = rows["state_feedback"], rows["output_feedback"]
     sft, oft = rows["state_feedback_tracking"], rows["output_feedback_tracking"]
@@ -324,10 +326,32 @@ def _claims(cfg: Config, rows: dict, gains: dict, ablation: dict | None = None) 
             "optimum minimises (cost beyond gravity plus the error weight "
             f"{o['band']['weight']:.3g} on Q |q|^2 from {o['band']['settle_by_s']:.3g} s); "
             "'improves' = at least 5 % cheaper (our threshold)." if o else "critic_off: no band optimum."))
+    ob = (observer or {}).get("output_feedback", {})
+    if ob.get("velocity_error_relative") is not None:
+        obt = (observer or {}).get("output_feedback_tracking", {})
+        claims.append(claim(
+            "The observer estimates the unmeasured states (Sec. IV, paper 5): ours", "estimates converge",
+            f"joint-velocity estimate error after 0.1 s (trial 0): {ob['velocity_error_rms_rad_s']:.3g} rad/s RMS "
+            f"({100 * ob['velocity_error_relative']:.3g} % of the peak velocity)"
+            + (f"; previous variant's NN observer {obt['velocity_error_rms_rad_s']:.3g} rad/s "
+               f"({100 * obt['velocity_error_relative']:.3g} %)" if obt.get("velocity_error_relative") is not None else ""),
+            bool(ob["velocity_error_relative"] < OBSERVER_TOL),
+            f"'Estimates' = RMS error after 0.1 s below {100 * OBSERVER_TOL:g} % of the peak velocity (our threshold)."))
     claims.append(claim(
         "Theorem 1 conditions hold for Table 2", "implied", {c["equation"]: c["holds"] for c in t1},
         all(c["holds"] for c in t1), _conds_text(t1) + "; g(x) = T^2 M^-1 is not diagonal (Assumption 1)."))
     return claims
+
+
+def _velocity_error(res: dict, dt: float) -> dict[str, Any]:
+    """RMS of the velocity estimate's error after the first 0.1 s (trial 0), absolute and over the peak |q'|."""
+    if res["diverged"] or "Xhat" not in res:
+        return {"velocity_error_rms_rad_s": None, "velocity_error_relative": None}
+    k0 = min(int(round(0.1 / dt)), res["Xhat"].shape[0] - 1)
+    e = res["Xhat"][k0:, 2:] - res["X"][k0:-1, 2:]
+    rms = float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
+    peak = float(np.max(np.abs(res["X"][:, 2:])))
+    return {"velocity_error_rms_rad_s": rms, "velocity_error_relative": rms / peak if peak > 0 else None}
 
 
 def _band_optimum(cfg: Config, t_s: float, guesses: list[np.ndarray]):
@@ -497,9 +521,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
         k10 = min(10, err.shape[0] - 1)
         learned[nm] = {"gravity_error_N_m_at_10_ms": float(err[k10]),
                        "gravity_error_N_m_max_after_10_ms": float(np.max(err[k10:])),
-                       "gravity_error_N_m_final": float(err[-1]),
-                       "velocity_error_rms_rad_s": float(np.sqrt(np.mean(np.sum((r["Xhat"][:, 2:] - r["X"][:-1, 2:]) ** 2,
-                                                                                 axis=1))))}
+                       "gravity_error_N_m_final": float(err[-1])}
+    observer = {nm: _velocity_error(kept[nm], cfg.dt) for nm in ("output_feedback", "output_feedback_tracking")}
     kept["state_feedback_critic_off"] = kept_off
     for nm, res in kept.items():
         k = res["U"].shape[0]
@@ -544,7 +567,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     save_figure(fig, out / "gravity_learned.png")
     figs.append({"file": "gravity_learned.png", "caption": "Our design's learned gravity G_hat(q) = -B^-1 (c + A_q q) "
                  "and applied torque against the true G(q), trial 0, first 50 ms."})
-    claims = _claims(cfg, rows, gains, ablation)
+    claims = _claims(cfg, rows, gains, ablation, observer)
     tables = [{"title": "Per controller (same trials, same disturbance)",
                "columns": ["controller", "settled", "settling time [s]", "final error [deg]", "cost (2)",
                            "cost beyond gravity", "ratio to optimum", "ratio to free optimum"],
@@ -567,6 +590,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                          f"{v['critic_recomputations']} critic recomputations" for k, v in timing.items())
              + f" (sample time {1e3 * cfg.dt:g} ms).",
              "Gain-condition warnings: " + ("; ".join(caught) if caught else "none")]
-    return {"controllers": rows, "ablation": ablation, "learned_model": learned, "gain_conditions": gains,
+    return {"controllers": rows, "ablation": ablation, "learned_model": learned, "observer": observer,
+            "gain_conditions": gains,
             "gain_warnings": caught, "timing": timing, "claims": claims, "tables": tables, "figures": figs,
             "notes": notes}
