@@ -26,11 +26,15 @@ def _trial(n_steps, output_feedback):
                          substeps=1, output_feedback=output_feedback)
 
 
+CASES = [(n, of) for of in (False, True) for n in (1, 3000)]
+
+
 @pytest.mark.benchmark(group="arm-model-learning-critic")
-@pytest.mark.parametrize("n_steps", [1, 3000], ids=["first_sample", "whole_trial"])
-@pytest.mark.parametrize("output_feedback", [False, True], ids=["state", "output"])
+@pytest.mark.parametrize(("n_steps", "output_feedback"), CASES,
+                         ids=[f"{'output' if of else 'state'}-{'first_sample' if n == 1 else 'whole_trial'}"
+                              for n, of in CASES])
 def test_arm_model_learning_trial(benchmark, n_steps, output_feedback):
+    """Per-step time = mean / n_steps (the first sample alone: the slowest)."""
     _trial(2, output_feedback)  # compile outside the timing
     res = benchmark.pedantic(_trial, args=(n_steps, output_feedback), rounds=5, iterations=1)
-    benchmark.extra_info["steps"] = n_steps
     assert res["n_done"] == n_steps

@@ -6,7 +6,12 @@ import pytest
 import scipy.linalg
 
 from nanoctl.control import arm_model_learning as aml
-from nanoctl.plants.two_link import TwoLinkParams, two_link_dynamics, two_link_gravity, two_link_mass
+from nanoctl.plants.two_link import (
+    TwoLinkParams,
+    two_link_dynamics,
+    two_link_gravity,
+    two_link_mass,
+)
 
 P_ARM = TwoLinkParams().as_array()
 X0 = np.array([np.deg2rad(10.0), np.deg2rad(10.0), 0.0, 0.0])

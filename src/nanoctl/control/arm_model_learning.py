@@ -56,9 +56,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.control.model_learning_critic import _rls  # the pendulum design's RLS step (Ljung 1999, Sec. 11.2)
 from nanoctl.numerics.integrators import rk4_zoh_into
 
-__all__ = ["ArmModelLearningConfig", "arm_loop", "run_trial", "N_FEATURES"]
+__all__ = ["N_FEATURES", "ArmModelLearningConfig", "arm_loop", "run_trial"]
 
 N_FEATURES = 5  # length of phi = [1, q1, q2, tau1/u_max, tau2/u_max]
 
@@ -81,10 +82,10 @@ class ArmModelLearningConfig:
     critic_on: bool = True  # False: the critic_off ablation (see the module docstring)
 
     def __post_init__(self) -> None:
-        if not self.dt > 0:
-            raise ValueError(f"ArmModelLearningConfig: `dt` must be > 0 s, got {self.dt}.")
-        if not self.u_max > 0 or not np.isfinite(self.u_max):
-            raise ValueError(f"ArmModelLearningConfig: `u_max` must be finite and > 0 N m, got {self.u_max}.")
+        for name, unit in (("dt", "s"), ("u_max", "N m")):
+            v = getattr(self, name)
+            if not (v > 0 and np.isfinite(v)):
+                raise ValueError(f"ArmModelLearningConfig: `{name}` must be finite and > 0 {unit}, got {v}.")
         if not (self.Q > 0 and self.R > 0 and self.hold_weight >= 1):
             raise ValueError("ArmModelLearningConfig: need Q > 0, R > 0 and hold_weight >= 1, got "
                              f"{self.Q}, {self.R}, {self.hold_weight}.")
@@ -103,7 +104,7 @@ class ArmModelLearningConfig:
                          self.hold_weight, self.forgetting, self.model_tol, self.observer_gain,
                          1.0 if self.critic_on else 0.0])
 
-    def with_(self, **changes) -> "ArmModelLearningConfig":
+    def with_(self, **changes) -> ArmModelLearningConfig:
         """``dataclasses.replace`` shorthand."""
         return replace(self, **changes)
 
@@ -233,31 +234,6 @@ def _dare(A, Bv, qw, R, iters):
     return H
 
 
-@kernel(inline=True)
-def _rls(W, P, phi, y0, y1, lam, Pphi):
-    """Recursive least squares ``W += K (y - W^T phi)^T``, ``K = P phi / (lam + phi^T P phi)`` (Ljung 1999, Sec. 11.2)."""
-    n = phi.shape[0]
-    den = lam
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += P[i, j] * phi[j]
-        Pphi[i] = acc
-        den += phi[i] * acc
-    e0 = y0
-    e1 = y1
-    for i in range(n):
-        e0 -= W[i, 0] * phi[i]
-        e1 -= W[i, 1] * phi[i]
-    for i in range(n):
-        k = Pphi[i] / den
-        W[i, 0] += k * e0
-        W[i, 1] += k * e1
-    for i in range(n):
-        for j in range(n):
-            P[i, j] = (P[i, j] - Pphi[i] * Pphi[j] / den) / lam
-
-
 @kernel
 def arm_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, X, U, Xhat, Ghat, Replans, ModelErr):
     """Closed loop of the arm's model-learning critic on the plant ``dyn`` (state [q1, q2, q1', q2']), in place.
@@ -272,25 +248,14 @@ def arm_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, X, U, Xhat
     Lo, critic_on = hp[8], hp[9] > 0.5
     n_steps = U.shape[0]
     n_plan = max(k_s, 1)
-    Ktab = np.zeros((n_plan, 2, 4))
-    Khold = np.zeros((2, 4))
-    Kk = np.zeros((2, 4))
-    Pc = np.zeros((4, 4))
-    Pn = np.zeros((4, 4))
-    PA = np.zeros((4, 4))
-    PB = np.zeros((4, 2))
-    A = np.zeros((4, 4))
-    Bv = np.zeros((4, 2))
-    B = np.zeros((2, 2))
-    B_plan = np.zeros((2, 2))
-    phi = np.empty(N_FEATURES)
-    Pphi = np.empty(N_FEATURES)
-    G = np.empty(2)
-    xh = np.empty(4)
-    ua = np.empty(2)
-    xt = np.empty(4)
-    dk = np.empty(4)
-    acc = np.empty(4)
+    Ktab = np.zeros((n_plan, 2, 4))  # the critic's greedy gains K_k up to the settling step
+    Khold, Kk = np.zeros((2, 4)), np.zeros((2, 4))
+    Pc, Pn, PA, A = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4))
+    PB, Bv = np.zeros((4, 2)), np.zeros((4, 2))
+    B, B_plan = np.zeros((2, 2)), np.zeros((2, 2))
+    phi, Pphi = np.empty(N_FEATURES), np.empty(N_FEATURES)
+    G, ua = np.empty(2), np.empty(2)
+    xh, xt, dk, acc = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     x = x0.copy()
     for i in range(4):
         X[0, i] = x[i]

@@ -224,6 +224,10 @@ def _row(met: list[dict]) -> dict[str, Any]:
 
 
 NEAR_OPTIMAL_RATIO = 1.5  # the claims' threshold (ours) on the ratio to the band optimum
+#: Why Theorems 1-2 of paper 5 say nothing about our design (summary["gain_conditions"]["state_feedback"]).
+THEOREMS_DO_NOT_APPLY = ("the model-learning critic has no action NN tuned by Eq. (28) and no critic tuned by "
+                         "Eq. (24): Theorems 1-2 of paper 5 (conditions (32)-(35), (53)-(54)) say nothing about it; "
+                         "its critic is the Riccati recursion through a model learned by recursive least squares")
 OBSERVER_TOL = 0.05  # 'the observer estimates the state' (ours): RMS velocity error below this fraction of the peak
 
 
@@ -314,13 +318,13 @@ def _claims(cfg: Config, rows: dict, gains: dict, ablation: dict | None = None,
     w0, off = (ablation or {}).get("working"), (ablation or {}).get("critic_off")
     if w0 and off and w0.get("cost_band") is not None:
         inc = None if off.get("cost_band") is None else off["cost_band"] / w0["cost_band"] - 1.0
+        side = {nm: f"{r['settled']}/{r['trials']} settled" for nm, r in (("working", w0), ("critic_off", off))}
+        off_cost = "diverged or no cost" if inc is None else f"{off['cost_band']:.4g} ({100 * inc:+.3g} %)"
         claims.append(claim(
             "The critic improves the control (the action is shaped by the critic's cost-to-go, Sec. III.D): ours",
             "critic shapes the action",
-            f"working: {w0['settled']}/{w0['trials']} settled, band-penalised cost {w0['cost_band']:.4g}; critic_off: "
-            f"{off['settled']}/{off['trials']} settled, "
-            + (f"{off['cost_band']:.4g} ({100 * inc:+.3g} %)" if inc is not None else "diverged or no cost"),
-            bool(inc is None or inc >= 0.05),
+            f"working: {side['working']}, band-penalised cost {w0['cost_band']:.4g}; "
+            f"critic_off: {side['critic_off']}, {off_cost}", bool(inc is None or inc >= 0.05),
             "critic_off: the action minimises R |v|^2 + Q_(k+1) |q(k+1)|^2 of the learned model's next state instead "
             "of R |v|^2 + V_(k+1)(next state), everything else equal. Band-penalised cost = the objective the band "
             "optimum minimises (cost beyond gravity plus the error weight "
@@ -491,11 +495,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                            "cost_band": band_cost(r, ablation_tails[label]),
                            "cost_ratio_to_optimum": cb / ref["cost_beyond_gravity"] if (cb is not None and ok_ref) else None}
     # Gain conditions along trial 0 (paper 5's scheme only: Theorems 1-2 say nothing about our design)
-    gains: dict[str, Any] = {"state_feedback": {
-        "applies": False,
-        "reason": "the model-learning critic has no action NN tuned by Eq. (28) and no critic tuned by Eq. (24): "
-                  "Theorems 1-2 of paper 5 (conditions (32)-(35), (53)-(54)) say nothing about it; its critic is "
-                  "the Riccati recursion through a model learned by recursive least squares"}}
+    gains: dict[str, Any] = {"state_feedback": {"applies": False, "reason": THEOREMS_DO_NOT_APPLY}}
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as wl:
         warnings.simplefilter("always")
