@@ -10,7 +10,7 @@ import pytest
 
 from nanoctl.errors import ConfigError
 from nanoctl.experiments.executor import DaskExecutor, ProcessExecutor, SerialExecutor
-from nanoctl.experiments.sweep import SweepTask, flatten_numeric, parse_grid, run_task, sweep
+from nanoctl.experiments.sweep import SweepTask, flatten_numeric, is_timing_key, parse_grid, run_task, sweep
 
 # a two-link run of about a second: one trial, 0.2 s, 2 iLQR iterations
 FIXED = ("trials=1", "duration_s=0.2", "optimum_max_iter=2")
@@ -50,7 +50,8 @@ def test_sweep_table_holds_grid_seed_status_and_results(serial):
                                           ["100.0", "1", "ok"]]
     assert "controllers.pd_gravity.cost_beyond_gravity" in table[0]
     assert "wall_time_s" not in table[0] and not any("timing" in c for c in table[0])
-    assert _read(out / "sweep_timings.csv")[0] == ["torque_bound", "seed", "wall_time_s"]
+    head = _read(out / "sweep_timings.csv")[0]  # the run's wall time, then the summary's measured times
+    assert head[:3] == ["torque_bound", "seed", "wall_time_s"] and all(is_timing_key(c) for c in head[3:])
     # the row is the run's own summary.json, leaf for leaf
     s = json.loads((out / "runs" / "p001_s1" / "two_link" / "summary.json").read_text())
     assert rows[3]["controllers.pd_gravity.cost_beyond_gravity"] == s["controllers"]["pd_gravity"]["cost_beyond_gravity"]

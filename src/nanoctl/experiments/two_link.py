@@ -347,6 +347,11 @@ def _claims(cfg: Config, rows: dict, gains: dict, ablation: dict | None = None,
     return claims
 
 
+def _g3(v: float | None) -> str | None:
+    """A ratio to 3 significant digits for the tables (None stays None)."""
+    return None if v is None else f"{v:.3g}"
+
+
 def _velocity_error(res: dict, dt: float) -> dict[str, Any]:
     """RMS of the velocity estimate's error after the first 0.1 s (trial 0), absolute and over the peak |q'|."""
     if res["diverged"] or "Xhat" not in res:
@@ -419,8 +424,7 @@ def _step_times(cfg: Config, n: int, seed: int) -> dict[str, Any]:
             t0 = time.perf_counter()
             aml.run_trial(two_link_dynamics, p, mlc, x0=x0, n_steps=1, dist=dist[:1], **kw)
             el1 = min(el1, time.perf_counter() - t0)
-        out[name] = {"step_time_ms_mean": 1e3 * el / max(r["n_done"], 1), "step_time_ms_first": 1e3 * el1,
-                     "critic_recomputations": int(np.sum(r["replans"])), "sample_time_ms": 1e3 * cfg.dt}
+        out[name] = {"step_time_ms_mean": 1e3 * el / max(r["n_done"], 1), "step_time_ms_first": 1e3 * el1}
     return out
 
 
@@ -521,7 +525,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
         k10 = min(10, err.shape[0] - 1)
         learned[nm] = {"gravity_error_N_m_at_10_ms": float(err[k10]),
                        "gravity_error_N_m_max_after_10_ms": float(np.max(err[k10:])),
-                       "gravity_error_N_m_final": float(err[-1])}
+                       "gravity_error_N_m_final": float(err[-1]),
+                       "critic_recomputations": int(np.sum(r["replans"]))}
     observer = {nm: _velocity_error(kept[nm], cfg.dt) for nm in ("output_feedback", "output_feedback_tracking")}
     kept["state_feedback_critic_off"] = kept_off
     for nm, res in kept.items():
@@ -572,13 +577,13 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
                "columns": ["controller", "settled", "settling time [s]", "final error [deg]", "cost (2)",
                            "cost beyond gravity", "ratio to optimum", "ratio to free optimum"],
                "rows": [[k, f"{v['settled']}/{v['trials']}", v["settling_time_s"], v["final_error_deg"], v["cost"],
-                         v["cost_beyond_gravity"], v["cost_ratio_to_optimum"], v["cost_ratio_to_free_optimum"]]
+                         v["cost_beyond_gravity"], _g3(v["cost_ratio_to_optimum"]), _g3(v["cost_ratio_to_free_optimum"])]
                         for k, v in rows.items()]},
               {"title": f"Ablation of our design ({cfg.trials} trials each, the same trials)",
                "columns": ["variant", "settled", "settling time [s]", "cost beyond gravity", "band-penalised cost",
                            "ratio to optimum"],
                "rows": [[k, f"{v['settled']}/{v['trials']}", v["settling_time_s"], v["cost_beyond_gravity"],
-                         v["cost_band"], v["cost_ratio_to_optimum"]] for k, v in ablation.items()]}]
+                         v["cost_band"], _g3(v["cost_ratio_to_optimum"])] for k, v in ablation.items()]}]
     o = rows.get("optimum")
     notes = [(f"Optimum (band by {o['band']['settle_by_s']:.4g} s): iLQR, {o['iterations']} iterations at the last "
               f"weight, converged and band held = {o['converged']}; weights tried {o['band']['weights_tried']}.")
@@ -587,7 +592,8 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
              f"{rows['optimum_free']['converged']}, final error {rows['optimum_free']['final_error_deg']:.3g} deg.",
              "Our design's compute time per sample (one trial alone): "
              + "; ".join(f"{k} {v['step_time_ms_mean']:.3g} ms mean, first sample {v['step_time_ms_first']:.3g} ms, "
-                         f"{v['critic_recomputations']} critic recomputations" for k, v in timing.items())
+                         f"{learned[k]['critic_recomputations']} critic recomputations (trial 0)"
+                         for k, v in timing.items())
              + f" (sample time {1e3 * cfg.dt:g} ms).",
              "Gain-condition warnings: " + ("; ".join(caught) if caught else "none")]
     return {"controllers": rows, "ablation": ablation, "learned_model": learned, "observer": observer,
