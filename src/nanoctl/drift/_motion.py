@@ -68,7 +68,8 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
                  offset: tuple[int, int] = (0, 0), n_candidates: int = 4, min_overlap: float = 0.5,
                  normalised: bool = True, workers: int = 1, prev_spectra: NDArray[np.complex64] | None = None,
                  cur_spectra: NDArray[np.complex64] | None = None,
-                 prev_offset: tuple[int, int] = (0, 0)) -> BlockField:
+                 prev_offset: tuple[int, int] = (0, 0), cur_offset: tuple[int, int] = (0, 0),
+                 expect: tuple[float, float] | None = None, radius: int = 3) -> BlockField:
     """Motion vector of every block between two (gradient) images, Eqs. (6)-(11), paper 2, batched.
 
     Parameters
@@ -93,7 +94,18 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
     prev_offset : (int, int)  [px]
         The offset ``prev_spectra`` were computed at.
     cur_spectra : ndarray of complex64, optional
-        The current frame's block spectra (its windows never move); saves one batched FFT.
+        The current frame's block spectra at the windows of ``cur_offset``; saves one batched FFT.
+    cur_offset : (int, int)  [px]
+        The current frame's windows are taken at ``ext + cur_offset`` (0 in the paper). Moving them with a
+        predicted displacement instead of the previous frame's keeps the previous frame's spectra valid for
+        every frame measured against it.
+    expect : (float, float) or None  [px]
+        A predicted displacement: each block's correlation is then evaluated only within ``+-radius`` px of
+        it (a matrix DFT of the whitened cross-power, :func:`_local_peaks`) instead of over the whole surface,
+        and the local maximum is the block's vector (no candidate verification; the minimum-overlap rule
+        still applies). A block whose maximum lies on the edge of that window has no vector.
+    radius : int  [px]
+        Half-width of that window.
 
     Returns
     -------
@@ -104,10 +116,12 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
     nb = layout.n_blocks
     pr0 = np.clip(layout.ext_r0 - int(offset[0]), 0, R - By).astype(np.int64)
     pc0 = np.clip(layout.ext_c0 - int(offset[1]), 0, C - Bx).astype(np.int64)
-    offs = np.stack([layout.ext_r0 - pr0, layout.ext_c0 - pc0], axis=1)
+    cr0 = np.clip(layout.ext_r0 + int(cur_offset[0]), 0, R - By).astype(np.int64)
+    cc0 = np.clip(layout.ext_c0 + int(cur_offset[1]), 0, C - Bx).astype(np.int64)
+    offs = np.stack([cr0 - pr0, cc0 - pc0], axis=1)
     nh = Bx // 2 + 1
     same = (int(prev_offset[0]), int(prev_offset[1])) == (int(offset[0]), int(offset[1]))
-    unmoved = not np.any(offs) and not any(prev_offset)
+    unmoved = not np.any(offs) and not any(prev_offset) and not any(cur_offset)
     cached = prev_spectra is not None and (same or unmoved) and prev_spectra.shape == (nb, By, nh)
     known = cur_spectra is not None and cur_spectra.shape == (nb, By, nh)
     Fprev = prev_spectra if cached else np.empty((nb, By, nh), dtype=np.complex64)
@@ -121,9 +135,15 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
     ch = min(nb, CHUNK)
     wy, wx, Wx = _factors((By, Bx))
     # the row FFTs of the windowed blocks, once per strip row (blocks overlap), then per chunk the column FFTs
-    stc = None if known else _strips(cur, layout.ext_r0, layout.ext_c0, By, wx, workers)
+    stc = None if known else _strips(cur, cr0, cc0, By, wx, workers)
     stp = None if cached else _strips(prev, pr0, pc0, By, wx, workers)
     white = np.empty((ch, By, nh), dtype=np.complex64)
+    if expect is not None:
+        ng = 2 * int(radius) + 1
+        local = np.empty((nb, ng, ng))
+        dc = np.empty(nb)
+        # the predicted peak in each block's own surface
+        centres = np.stack([int(np.round(expect[0])) - offs[:, 0], int(np.round(expect[1])) - offs[:, 1]], axis=1)
     for b0 in range(0, nb, ch):
         b1 = min(nb, b0 + ch)
         n = b1 - b0
@@ -133,9 +153,15 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
             _block_spectra(stp, b0, b1, wy, Wx, Bx, Fprev[b0:b1], workers)  # Eq. (6), paper 2
         wh = white[:n]
         whiten(Fprev[b0:b1], Fcur[b0:b1], wh, mag[b0:b1])  # Eqs. (8)-(9), paper 2
+        if expect is not None:
+            _local_surfaces(wh, centres[b0:b1], int(radius), Bx, local[b0:b1])
+            dc[b0:b1] = wh[:, 0, 0].real
+            continue
         surf = scipy.fft.irfft2(wh, s=(By, Bx), axes=(-2, -1), workers=workers)  # Eq. (11), paper 2
         find_candidates(surf, k, idx[b0:b1], val[b0:b1], stats[b0:b1])
         neighbourhoods(surf, idx[b0:b1], nbh[b0:b1])
+    if expect is not None:
+        return _local_field(prev.shape, layout, local, dc, centres, offs, int(radius), min_overlap, Fcur, Fprev, mag)
     ok = idx[:, :, 0] >= 0
     shifts = np.empty_like(idx)
     # Deviation: feature displacement (cur = prev moved by +d); Eq. (5), paper 2 writes the opposite sign.
@@ -157,3 +183,101 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
     ratio = np.where(good & (std > 0), (peak - stats[:, 0]) / np.where(std > 0, std, 1.0), 0.0)
     fine = vec + parabolic(nbh[rows, best])
     return BlockField(vec, peak, ratio, chosen_score, fine, offs.astype(np.int64), Fcur, Fprev, mag)
+
+
+def _overlap(shape: tuple[int, int], layout: BlockLayout, d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Fraction of each block (of the current frame) whose content at displacement ``d`` lies inside the previous frame."""
+    R, C = shape
+    by, bx = layout.block
+    r0, c0 = layout.core_r0, layout.core_c0
+    h = np.minimum(r0 + by, R + d[:, 0]) - np.maximum(r0, d[:, 0])
+    w = np.minimum(c0 + bx, C + d[:, 1]) - np.maximum(c0, d[:, 1])
+    return np.clip(h, 0, None) * np.clip(w, 0, None) / (by * bx)
+
+
+_LOCAL_CACHE: dict[tuple[int, int, int, int, int], tuple[NDArray[np.complex64], NDArray[np.complex64]]] = {}
+
+
+def _local_kernels(By: int, Bx: int, radius: int, cy: int, cx: int) -> tuple[NDArray[np.complex64], NDArray[np.complex64]]:
+    """Matrix-DFT factors of the inverse transform (Eq. (11), paper 2) on the integer grid ``c + (-radius..radius)``.
+
+    ``Ey @ W @ Ex`` of a half spectrum ``W`` (rfft layout, Hermitian weights in ``Ex``) is ``B_y B_x`` times the
+    surface ``irfft2(W)`` at those points (cached).
+    """
+    key = (By, Bx, radius, cy, cx)
+    v = _LOCAL_CACHE.get(key)
+    if v is None:
+        g = np.arange(-radius, radius + 1, dtype=np.float64)
+        ky = np.fft.fftfreq(By) * By
+        kx = np.arange(Bx // 2 + 1, dtype=np.float64)
+        wts = np.full(kx.size, 2.0)  # Hermitian weights: columns 0 and B_x / 2 (even B_x) once, the others twice
+        wts[0] = 1.0
+        if Bx % 2 == 0:
+            wts[-1] = 1.0
+        Ey = np.exp(2j * np.pi * np.outer(cy + g, ky) / By).astype(np.complex64)  # (n, B_y)
+        Ex = (wts[:, None] * np.exp(2j * np.pi * np.outer(kx, cx + g) / Bx)).astype(np.complex64)  # (B_x/2+1, n)
+        if len(_LOCAL_CACHE) > 256:
+            _LOCAL_CACHE.clear()
+        v = _LOCAL_CACHE[key] = (Ey, Ex)
+    return v
+
+
+def _local_surfaces(white: NDArray[np.complex64], centres: NDArray[np.int64], radius: int, Bx: int,
+                    out: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Phase-correlation surfaces (Eq. (11), paper 2) of whitened cross-powers on the grids ``centres[b] + (-radius..radius)``.
+
+    A matrix DFT per group of blocks with the same centre (:func:`_local_kernels`).
+    """
+    nb, By, nh = white.shape
+    n = 2 * radius + 1
+    if np.all(centres == centres[0]):
+        groups = [(centres[0], slice(None))]  # the usual case: one matrix product for the whole batch
+    else:
+        found: dict[tuple[int, int], list[int]] = {}
+        for b in range(nb):
+            found.setdefault((int(centres[b, 0]), int(centres[b, 1])), []).append(b)
+        groups = [(c, np.array(sel)) for c, sel in found.items()]
+    for c, sel in groups:
+        Ey, Ex = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
+        W = white[sel]
+        X = (W.reshape(-1, nh) @ Ex).reshape(W.shape[0], By, n)
+        out[sel] = (Ey @ X).real / (By * Bx)  # Eq. (11), paper 2, on the grid
+    return out
+
+
+def _local_field(shape: tuple[int, int], layout: BlockLayout, surf: NDArray[np.float64], dc: NDArray[np.float64],
+                 centres: NDArray[np.int64], offs: NDArray[np.int64], radius: int, min_overlap: float,
+                 Fcur: NDArray[np.complex64], Fprev: NDArray[np.complex64], mag: NDArray[np.float64]) -> BlockField:
+    """The block field from the phase-correlation surfaces evaluated only near a predicted displacement.
+
+    Deviation (speed, beyond the paper): the paper searches each block's whole surface (Eq. (11), paper 2) for
+    several candidates; with a prediction the peak lies within a few pixels of it, so the surface is evaluated
+    on a ``(2 radius + 1)^2`` grid there by a matrix DFT of the whitened cross-power (Eqs. (8)-(9), paper 2)
+    (:func:`_local_surfaces`); its mean and spread follow from Parseval's theorem (a unit-magnitude spectrum
+    of ``N`` points gives a surface of mean ``W_00 / N`` and mean square ``1 / N``), and a maximum on the
+    grid's edge means the peak is elsewhere: the block has no vector (the caller falls back to the whole
+    search).
+    """
+    nb = surf.shape[0]
+    N = layout.search[0] * layout.search[1]
+    n = 2 * radius + 1
+    flat = surf.reshape(nb, -1).argmax(axis=1)
+    iy, ix = flat // n, flat % n
+    rows = np.arange(nb)
+    interior = (iy > 0) & (iy < n - 1) & (ix > 0) & (ix < n - 1)
+    vec = (centres + np.stack([iy, ix], axis=1) - radius + offs).astype(np.float64)
+    good = interior & (_overlap(shape, layout, vec) >= min_overlap)  # the minimum-overlap rule
+    vec[~good] = np.nan
+    peak = np.where(good, surf[rows, iy, ix], np.nan)
+    mean = dc / N
+    std = np.sqrt(np.maximum(1.0 / N - mean * mean, 1e-30))  # Parseval: a unit-magnitude spectrum
+    ratio = np.where(good, (peak - mean) / std, 0.0)
+    fine = vec + parabolic(_nbh3(surf, np.clip(iy, 1, n - 2), np.clip(ix, 1, n - 2)))
+    return BlockField(vec, peak, ratio, np.zeros(nb), fine, offs.astype(np.int64), Fcur, Fprev, mag)
+
+
+def _nbh3(surf: NDArray[np.float64], yy: NDArray[np.int64], xx: NDArray[np.int64]) -> NDArray[np.float64]:
+    """The 3 x 3 values of ``surf[b]`` around ``(yy[b], xx[b])`` (interior points)."""
+    rows = np.arange(surf.shape[0])[:, None, None]
+    u = np.arange(-1, 2)
+    return surf[rows, (yy[:, None] + u)[:, :, None], (xx[:, None] + u)[:, None, :]]

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl.drift._graph import solve_graph
-from nanoctl.drift.gradient import GRADIENTS, gradient_image
+from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
                                              refine_blocks, residual_shift, whole_image_shift)
 from nanoctl.drift.rejection import REJECTIONS, reject_robust, reject_threshold
@@ -106,6 +106,10 @@ class EstimatorParams:
     max_disagreement_px : float  [px]
         A frame whose measurements disagree with the least-squares solution by more than this is flagged
         and gets no number.
+    local_radius : int  [px]
+        In a sequence, a frame is first measured with each block's peak searched only within this many
+        pixels of the displacement predicted from the previous frame (the whole search follows when that
+        gives no strong match).
     """
 
     block: tuple[int, int] | None = None
@@ -134,6 +138,7 @@ class EstimatorParams:
     old_keyframes: int = 2
     min_pair_overlap: float = 0.3
     max_disagreement_px: float = 0.5
+    local_radius: int = 3
 
     def __post_init__(self) -> None:
         if self.gradient not in GRADIENTS:
@@ -148,6 +153,8 @@ class EstimatorParams:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
         if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
             raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if self.local_radius < 2:
+            raise InputError(f"local_radius must be >= 2 px, got {self.local_radius}.")
         if self.old_keyframes < 0 or not self.max_disagreement_px > 0:
             raise InputError("old_keyframes must be >= 0 and max_disagreement_px > 0 px.")
         for name in ("block", "search"):
@@ -229,6 +236,10 @@ def _grad(h: NDArray[np.float64], p: EstimatorParams) -> NDArray[np.float32]:
         from scipy.ndimage import gaussian_filter
 
         h = gaussian_filter(h, p.smooth_px, mode="nearest")
+    if p.gradient != "none":
+        # one compiled pass: the gradient and the unit-RMS scaling below
+        return unit_gradient(np.ascontiguousarray(h, dtype=np.float64), p.gradient == "vertical",
+                             np.empty(h.shape, dtype=np.float32))
     g = gradient_image(h, p.gradient, dtype=np.float64)
     # scale to unit RMS: heights in metres (~1e-9) would make float32 spectra products denormal (slow, inexact)
     s = float(np.sqrt(np.mean(g * g)))
@@ -261,13 +272,17 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                prev_spectra: NDArray[np.complex64] | None = None,
                cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
                prev_offset: tuple[int, int] = (0, 0), fields: list | None = None,
-               prev_fft: dict | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
+               prev_fft: dict | None = None, cur_offset: tuple[int, int] = (0, 0),
+               expect: tuple[float, float] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair).
 
     ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
     ``prev_spectra`` are the previous frame's block spectra at the windows of ``prev_offset``. The block
     field is appended to ``fields`` when given (its previous-frame spectra can be reused). ``prev_fft`` holds
     (key ``"F"``) the previous frame's whole-image ``rfft2`` for the residual iteration, filled when empty.
+    ``cur_offset`` moves the current frame's windows and ``expect`` (a predicted displacement) limits each
+    block's peak search to ``params.local_radius`` px around it (see
+    :func:`~nanoctl.drift.phase_correlation.block_motion`).
     """
     coarse = (0, 0)
     if offset is not None:
@@ -276,7 +291,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         coarse, _, _ = whole_image_shift(ga, gb, min_overlap=0.25)
     bf = block_motion(ga, gb, lay, offset=coarse, n_candidates=p.n_candidates, min_overlap=p.min_overlap,
                       normalised=p.normalised_mse, prev_spectra=prev_spectra,
-                      cur_spectra=cur_spectra, prev_offset=prev_offset)
+                      cur_spectra=cur_spectra, prev_offset=prev_offset, cur_offset=cur_offset, expect=expect,
+                      radius=p.local_radius)
     if fields is not None:
         fields.append(bf)
     usable = np.isfinite(bf.vectors[:, 0]) & (bf.peak_ratio >= p.min_peak_ratio)
@@ -307,7 +323,15 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             n_rej += n_used - int(inl2.sum())
             inl = inl2
             n_used = int(inl.sum())
-        sel = np.nonzero(inl)[0]
+        if expect is not None:
+            # blocks at the image edge whose current window could not follow the prediction (by more than 4 px)
+            # hold a large residual in their windows, which the static windows pull towards zero (about 0.4 %
+            # of it on the benchmark's sequence): left out of the sub-pixel step when enough others remain
+            # (a 2 px limit left too few of the 16 blocks of a 256 x 256 frame: noisier)
+            follow = inl & np.all(np.abs(bf.offsets - np.round(expect)) <= 4, axis=1)
+            sel = np.nonzero(follow if follow.sum() >= need else inl)[0]
+        else:
+            sel = np.nonzero(inl)[0]
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
                                   around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
@@ -542,12 +566,41 @@ class _Linker:
         qy, qx = (max(1, s // 16) for s in self.lay.search)
         return int(qy * np.round(d[0] / qy)), int(qx * np.round(d[1] / qx))
 
+    def _predict(self, i: int, k: int) -> tuple[float, float] | None:
+        """The displacement of ``k`` against ``i`` predicted by the previous frame's provisional drift (None
+        without one or without the coarse stage)."""
+        if not self.p.coarse:
+            return None
+        d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
+        return (float(d[0]), float(d[1])) if np.all(np.isfinite(d)) else None
+
+    def _local_pair(self, i: int, j: int, pred: tuple[float, float]) -> PairResult:
+        """``j`` against ``i`` with the current frame's windows moved by the prediction and each block's peak
+        searched near it; ``i``'s spectra (unmoved windows) are kept for the next frames."""
+        fields: list = []
+        cached = self.spectra.setdefault(i, {})
+        o = (int(np.round(pred[0])), int(np.round(pred[1])))
+        r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, self.p_local, prev_spectra=cached.get((0, 0)),
+                           cur_spectra=self.spectra.get(j, {}).get((0, 0)) if o == (0, 0) else None,
+                           offset=(0, 0), fields=fields, cur_offset=o, expect=pred)
+        cached[(0, 0)] = fields[0].prev_spectra
+        if o == (0, 0):
+            self.spectra.setdefault(j, {})[(0, 0)] = cs
+        return r
+
     def _measure(self, i: int, j: int) -> PairResult:
         p = self.p
         self.attempts.append((i, j))
         hint = self._hint(i, j)
+        pred = self._predict(i, j)
         r = None
-        if hint is not None:
+        if pred is not None:
+            # Deviation (speed, beyond the paper): a frame is first measured near its predicted displacement
+            # (windows moved with it, a local peak search); the whole search runs only when that fails
+            r = self._local_pair(i, j, pred)
+            if not r.valid or r.n_used < self._strong():
+                r = None
+        if r is None and hint is not None:
             # Deviation (speed, beyond the paper): the coarse stage runs only when the predicted offset fails
             r = self._block_pair(i, j, hint)
             if not r.valid or r.n_used < self._strong():
@@ -593,6 +646,9 @@ class _Linker:
             # Deviation (speed): the neighbour measurement (a small step) skips the residual iteration of the
             # sub-pixel step; the keyframe measurement keeps it
             self.p_neighbour = dataclasses.replace(self.p, refine_iterations=0)
+            # the windows of the local measurement move with the prediction: the residual left in them is below
+            # a pixel, so the static-window pull that the residual iteration removes is negligible
+            self.p_local = dataclasses.replace(self.p, refine_iterations=0)
             self.shape = h.shape
         else:
             g = _grad(h, self.p)
@@ -613,9 +669,7 @@ class _Linker:
         rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
         found = [(self.key, rk)] if rk.valid else []
         rp = None
-        # the previous frame's measurement stays even when the keyframe matches well: dropping it (one edge per
-        # frame) made the noisy Si(7x7) sequence 0.001 px worse than its limit in tests/drift
-        if k - 1 != self.key:
+        if k - 1 != self.key and not (rk.valid and rk.n_used >= strong):
             rp = self._measure(k - 1, k)
             if rp.valid:
                 found.append((k - 1, rp))

@@ -16,9 +16,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from nanoctl._jit import kernel
 from nanoctl.errors import InputError
 
-__all__ = ["gradient_image", "GRADIENTS"]
+__all__ = ["gradient_image", "unit_gradient", "GRADIENTS"]
 
 GRADIENTS = ("horizontal", "vertical", "none")
 
@@ -61,3 +62,46 @@ def gradient_image(h: ArrayLike, kind: str = "horizontal", *, dtype: type = np.f
     else:
         raise InputError(f"gradient kind must be one of {', '.join(GRADIENTS)}, got {kind!r}.")
     return np.ascontiguousarray(g, dtype=dtype)
+
+
+@kernel
+def unit_gradient(h, vertical, out):
+    """``out`` = the gradient of Eq. (2), paper 2 (horizontal, or vertical), scaled to unit RMS (float32 output).
+
+    The same values as ``gradient_image(h, kind) / rms`` computed in float64, in two passes over ``h``
+    without temporaries; an all-zero gradient stays 0.
+    """
+    R, C = h.shape
+    acc = np.zeros(C)
+    for i in range(R):
+        row = h[i]
+        if vertical:
+            if i > 0:
+                up = h[i - 1]
+                for j in range(C):
+                    d = row[j] - up[j]  # Eq. (2), paper 2 (along y)
+                    acc[j] += d * d
+        else:
+            for j in range(1, C):
+                d = row[j] - row[j - 1]  # Eq. (2), paper 2: g(x, y) = h(x, y) - h(x - 1, y)
+                acc[j] += d * d
+    s = 0.0
+    for j in range(C):
+        s += acc[j]
+    rms = np.sqrt(s / (R * C))
+    inv = 1.0 / rms if rms > 0 else 1.0
+    for i in range(R):
+        row = h[i]
+        o = out[i]
+        if vertical:
+            if i == 0:
+                o[:] = 0.0
+            else:
+                up = h[i - 1]
+                for j in range(C):
+                    o[j] = np.float32((row[j] - up[j]) * inv)
+        else:
+            o[0] = 0.0
+            for j in range(1, C):
+                o[j] = np.float32((row[j] - row[j - 1]) * inv)
+    return out
