@@ -117,8 +117,10 @@ def strip_blocks(H, csum, sidx, roff, ka, kb, wy, Wx, Bx, out):
 
 
 def _c2c_cols_into(T: NDArray[np.complex64], out: NDArray[np.complex64], workers: int = 1) -> NDArray[np.complex64]:
-    """``out[...] = scipy.fft.fft(T, axis=-2)`` (the column pass of a 2-D FFT)."""
-    out[...] = scipy.fft.fft(T, axis=-2, workers=workers)
+    """``out[...] = scipy.fft.fft(T, axis=-2)`` (the column pass of a 2-D FFT; in place when ``T`` is ``out``)."""
+    r = scipy.fft.fft(T, axis=-2, workers=workers, overwrite_x=T is out)
+    if r.ctypes.data != out.ctypes.data or r.strides != out.strides:
+        out[...] = r  # pocketfft transforms in place when allowed (a third faster): no copy then
     return out
 
 

@@ -329,7 +329,7 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             # of it on the benchmark's sequence): left out of the sub-pixel step when enough others remain
             # (a 2 px limit left too few of the 16 blocks of a 256 x 256 frame: noisier)
             follow = inl & np.all(np.abs(bf.offsets - np.round(expect)) <= 4, axis=1)
-            sel = np.nonzero(follow if follow.sum() >= need else inl)[0]
+            sel = np.nonzero(_thinned(follow if follow.sum() >= need else inl, lay, need))[0]
         else:
             sel = np.nonzero(inl)[0]
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],

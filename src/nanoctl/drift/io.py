@@ -350,7 +350,8 @@ def read_file(path: str | Path, *, channel: str | None = None, timeout_s: float 
     _sniff(path, kind)
     if kind == "npy":
         try:
-            arr = np.load(path, allow_pickle=False)
+            # memory-mapped: frames are read as the measurement reaches them, no copy of the whole stack
+            arr = np.load(path, allow_pickle=False, mmap_mode="r")
         except Exception as exc:  # noqa: BLE001 - any reader failure is an unreadable input
             _fail(path, kind, channel, f"{type(exc).__name__}: {exc}")
         px = t = None
