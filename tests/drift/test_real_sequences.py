@@ -190,3 +190,17 @@ def test_cropped_shifts_cumulative_error(real_image):
     # 0.019-0.52 px mean (the content entering at the edges pulls it)
     assert ours.mean() <= 0.05 and ours.max() <= 0.1, (ours, ref)
     assert ours.mean() <= ref.mean(), (ours, ref)
+
+
+def test_refine_unchanged_on_heavy_manipulation_polymer(afm_dir):
+    # the opt-in Lucas-Kanade refinement on the matching tiles (EstimatorParams.refine_unchanged_below): on the
+    # Bruker polymer with 70 % of the cells rewritten in every frame it halves the error of the block estimate;
+    # measured (2026-12-16) 0.125 -> 0.047 px mean, 0.37 -> 0.15 px max (the goal is 0.1 px max: not met)
+    rel, k = IMAGES["spm_polymer"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        img = read_file(afm_dir / rel)[0][k]
+    frames, truth, _ = manipulated_sequence(img)
+    base = np.linalg.norm(estimate_sequence(frames).drift - truth, axis=1)
+    ref = np.linalg.norm(estimate_sequence(frames, EstimatorParams(refine_unchanged_below=0.7)).drift - truth, axis=1)
+    assert ref.mean() <= 0.5 * base.mean() and ref.max() <= 0.2, (base, ref)

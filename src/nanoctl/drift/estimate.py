@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl.drift._graph import solve_graph
+from nanoctl.drift._lucas_kanade import refine_unchanged
 from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
                                              refine_blocks, residual_shift, whole_image_shift)
@@ -110,6 +111,13 @@ class EstimatorParams:
         In a sequence, a frame is first measured with each block's peak searched only within this many
         pixels of the displacement predicted from the previous frame (the whole search follows when that
         gives no strong match).
+    refine_unchanged_below : float
+        With ``subpixel``, a pair whose inlier blocks are fewer than this fraction of all blocks (much of the
+        frame changed) is refined by weighted Lucas-Kanade iterations on its matching tiles
+        (:func:`~nanoctl.drift._lucas_kanade.refine_unchanged`); 0 (default) disables. Measured on the
+        heavy-manipulation sequences of tests/drift with 0.7: the Bruker polymer 0.125 -> 0.047 px mean
+        (0.37 -> 0.15 max), but the Si(7x7) lattice 0.043 -> 0.088 px mean (pasted lattice content matches
+        at the wrong phase), so it is not on by default.
     """
 
     block: tuple[int, int] | None = None
@@ -139,6 +147,7 @@ class EstimatorParams:
     min_pair_overlap: float = 0.3
     max_disagreement_px: float = 0.5
     local_radius: int = 3
+    refine_unchanged_below: float = 0.0
 
     def __post_init__(self) -> None:
         if self.gradient not in GRADIENTS:
@@ -348,6 +357,14 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                                     cur_spectra=bf.cur_spectra,
                                     prev_fft=prev_fft.get("F") if prev_fft is not None else None)
             shift = shift + np.array([ry, rx])
+        if n_used < p.refine_unchanged_below * lay.n_blocks:
+            # much of the frame changed (few blocks agree): refine on the pixels of the tiles that still match
+            if prev_fft is not None and "F" not in prev_fft:
+                import scipy.fft
+
+                prev_fft["F"] = scipy.fft.rfft2(ga, workers=1)
+            shift = np.array(refine_unchanged(ga, gb, (float(shift[0]), float(shift[1])),
+                                              spectrum=prev_fft.get("F") if prev_fft is not None else None))
     else:
         shift = mean
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, n_blank, quality, coarse, bf.vectors, inl,
@@ -582,7 +599,8 @@ class _Linker:
         o = (int(np.round(pred[0])), int(np.round(pred[1])))
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, self.p_local, prev_spectra=cached.get((0, 0)),
                            cur_spectra=self.spectra.get(j, {}).get((0, 0)) if o == (0, 0) else None,
-                           offset=(0, 0), fields=fields, cur_offset=o, expect=pred)
+                           offset=(0, 0), fields=fields, cur_offset=o, expect=pred,
+                           prev_fft=self.image_fft.setdefault(i, {}))
         cached[(0, 0)] = fields[0].prev_spectra
         if o == (0, 0):
             self.spectra.setdefault(j, {})[(0, 0)] = cs
