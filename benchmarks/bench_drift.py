@@ -109,17 +109,22 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     assert err < 0.1
 
 
+def _real_frames(rel, why):
+    """The frames of a real file found by :func:`_data` (the readers' own warnings silenced); skip when absent."""
+    from nanoctl.drift.io import read_file
+
+    path = _data(rel)
+    if path is None:
+        pytest.skip(why)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_file(path)[0]
+
+
 def test_stream_1000_frames_flat_memory():
     from scipy.ndimage import fourier_shift
 
-    from nanoctl.drift.io import read_file
-
-    path = _data("afmreader-0.0.7/extra_sample.asd")
-    if path is None:
-        pytest.skip("real data absent")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        F = np.fft.fft2(read_file(path)[0][20])
+    F = np.fft.fft2(_real_frames("afmreader-0.0.7/extra_sample.asd", "real data absent")[20])
     rng = np.random.default_rng(0)
     truth = np.cumsum(rng.normal(0, 0.3, (1000, 2)), axis=0)
     truth[0] = 0
@@ -144,14 +149,10 @@ def test_stream_1000_frames_flat_memory():
 
 
 def test_real_sample0_asd_jumps_and_blanks():
-    from nanoctl.drift.io import read_file
-
-    path = _data("sample_0.asd")
-    if path is None:
-        pytest.skip("sample_0.asd (AFMReader 0.0.7 sdist, tests/resources) not present; set NANOCTL_AFM_EXTRA")
+    fr = _real_frames("sample_0.asd",
+                      "sample_0.asd (AFMReader 0.0.7 sdist, tests/resources) not present; set NANOCTL_AFM_EXTRA")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        fr = read_file(path)[0]
         t0 = time.perf_counter()
         r = estimate_sequence(fr)
         dt = time.perf_counter() - t0

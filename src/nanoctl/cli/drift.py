@@ -497,15 +497,21 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="block size in px (extended blocks are 2N; default 64, halved for small images)")
 
 
+def _stack_command(sub, name: str, help: str) -> argparse.ArgumentParser:
+    """A subcommand that reads an image sequence (``INPUT...``, the reader options) and writes into ``--out``."""
+    s = sub.add_parser(name, help=help)
+    s.add_argument("inputs", nargs="+", metavar="INPUT", help="a multi-frame file, or single-frame files in order")
+    _common(s)
+    s.add_argument("--out", default="drift_out", metavar="DIR", help="output folder (default drift_out)")
+    return s
+
+
 def register(subparsers) -> None:
     """Add the ``drift`` command group to ``nanoctl``'s subparsers."""
     d = subparsers.add_parser("drift", help="AFM thermal-drift measurement and prediction (paper 2)")
     sub = d.add_subparsers(dest="drift_command", required=True, parser_class=type(d))
 
-    s = sub.add_parser("estimate", help="drift of every frame of an image sequence")
-    s.add_argument("inputs", nargs="+", metavar="INPUT", help="a multi-frame file, or single-frame files in order")
-    _common(s)
-    s.add_argument("--out", default="drift_out", metavar="DIR", help="output folder (default drift_out)")
+    s = _stack_command(sub, "estimate", "drift of every frame of an image sequence")
     s.add_argument("--vector-frame", type=int, default=None, metavar="K",
                    help="frame whose block vector field is drawn (default: the one with most rejected blocks)")
     s.add_argument("--registered", action="store_true",
@@ -513,10 +519,7 @@ def register(subparsers) -> None:
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_estimate)
 
-    s = sub.add_parser("correct", help="drift-corrected stack (multi-page float32 TIFF) with drift.csv and the plot")
-    s.add_argument("inputs", nargs="+", metavar="INPUT", help="a multi-frame file, or single-frame files in order")
-    _common(s)
-    s.add_argument("--out", default="drift_out", metavar="DIR", help="output folder (default drift_out)")
+    s = _stack_command(sub, "correct", "drift-corrected stack (multi-page float32 TIFF) with drift.csv and the plot")
     s.add_argument("--reference", type=int, default=None, metavar="K",
                    help="frame the others are moved onto (default: the origin, frame 0 unless it is blank)")
     s.add_argument("--pad", choices=("nan",), default=None,

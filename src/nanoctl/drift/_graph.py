@@ -37,6 +37,8 @@ __all__ = ["GraphSolution", "solve_graph"]
 class GraphSolution:
     """Drift of every frame from the pairwise measurements.
 
+    What :func:`solve_graph` returns: the drifts, how well each frame's measurements agree, and which were used.
+
     Attributes
     ----------
     drift : ndarray, shape (K, 2)  [px]

@@ -69,6 +69,17 @@ class EstimatorParams:
         A candidate must overlap at least this fraction of its block.
     normalised_mse : bool
         Verify with the MSE of normalised overlaps (default) or the raw MSE (as printed).
+    local_radius : int  [px]
+        In a sequence, a frame is first measured with each block's peak searched only within this many
+        pixels of the displacement predicted from the previous frame (the whole search follows when that
+        gives no strong match).
+    refine_unchanged_below : float
+        With ``subpixel``, a pair whose inlier blocks are fewer than this fraction of all blocks (much of the
+        frame changed) is refined by weighted Lucas-Kanade iterations on its matching tiles
+        (:func:`~nanoctl.drift._lucas_kanade.refine_unchanged`); 0 (default) disables. Measured on the
+        heavy-manipulation sequences of tests/drift with 0.7: the Bruker polymer 0.125 -> 0.047 px mean
+        (0.37 -> 0.15 max), but the Si(7x7) lattice 0.043 -> 0.088 px mean (pasted lattice content matches
+        at the wrong phase), so it is not on by default.
     rejection : {"robust", "threshold"}
         Median/MAD, or the paper's mean and threshold ``epsilon_px``.
     epsilon_px : float  [px]
@@ -107,17 +118,6 @@ class EstimatorParams:
     max_disagreement_px : float  [px]
         A frame whose measurements disagree with the least-squares solution by more than this is flagged
         and gets no number.
-    local_radius : int  [px]
-        In a sequence, a frame is first measured with each block's peak searched only within this many
-        pixels of the displacement predicted from the previous frame (the whole search follows when that
-        gives no strong match).
-    refine_unchanged_below : float
-        With ``subpixel``, a pair whose inlier blocks are fewer than this fraction of all blocks (much of the
-        frame changed) is refined by weighted Lucas-Kanade iterations on its matching tiles
-        (:func:`~nanoctl.drift._lucas_kanade.refine_unchanged`); 0 (default) disables. Measured on the
-        heavy-manipulation sequences of tests/drift with 0.7: the Bruker polymer 0.125 -> 0.047 px mean
-        (0.37 -> 0.15 max), but the Si(7x7) lattice 0.043 -> 0.088 px mean (pasted lattice content matches
-        at the wrong phase), so it is not on by default.
     """
 
     block: tuple[int, int] | None = None
@@ -126,6 +126,8 @@ class EstimatorParams:
     n_candidates: int = 4  # Deviation: "several candidates" (Sec. III.B, paper 2); the number is ours
     min_overlap: float = 0.5
     normalised_mse: bool = True
+    local_radius: int = 3
+    refine_unchanged_below: float = 0.0
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
     mad_k: float = 3.0
@@ -146,8 +148,6 @@ class EstimatorParams:
     old_keyframes: int = 2
     min_pair_overlap: float = 0.3
     max_disagreement_px: float = 0.5
-    local_radius: int = 3
-    refine_unchanged_below: float = 0.0
 
     def __post_init__(self) -> None:
         if self.gradient not in GRADIENTS:
@@ -420,13 +420,13 @@ class SequenceResult:
         The frame of that measurement: its keyframe, an earlier keyframe, or the previous frame (-1: none).
     valid : ndarray of bool, shape (K,)
         The frame has a number.
+    origin : int
+        The frame whose drift is 0: the earliest frame of the largest group of linked frames; -1 when no
+        pair matched.
     n_used, n_rejected, n_blank : ndarray of int, shape (K,)
         Blocks of the ``reference`` measurement (inliers, rejected outliers, without texture).
     quality : ndarray, shape (K,)
         Median phase-correlation peak of those inlier blocks (1 = perfect translation).
-    origin : int
-        The frame whose drift is 0: the earliest frame of the largest group of linked frames; -1 when no
-        pair matched.
     pairs : list of PairResult or None
         The ``reference`` measurement of each frame (the failed keyframe measurement for frames without
         one; None for the first frame), for vector-field figures.
@@ -447,11 +447,11 @@ class SequenceResult:
     steps: NDArray[np.float64]
     reference: NDArray[np.int64]
     valid: NDArray[np.bool_]
+    origin: int
     n_used: NDArray[np.int64]
     n_rejected: NDArray[np.int64]
     n_blank: NDArray[np.int64]
     quality: NDArray[np.float64]
-    origin: int
     pairs: list
     params: EstimatorParams
     residual: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
@@ -779,7 +779,7 @@ class _Linker:
                     steps[k] = r.shift
         valid = np.all(np.isfinite(sol.drift), axis=1)
         kept = [e for e, u in zip(edges, sol.kept) if u]
-        return SequenceResult(sol.drift, steps, ref, valid, n_used, n_rej, n_blank, quality, sol.origin,
+        return SequenceResult(sol.drift, steps, ref, valid, sol.origin, n_used, n_rej, n_blank, quality,
                               list(self.pairs), p, sol.residual, sol.flagged, list(self.keys), kept)
 
 

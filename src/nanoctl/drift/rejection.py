@@ -69,7 +69,8 @@ def reject_robust(v: NDArray[np.float64], *, k: float = 3.0, floor: float = 1.0,
 
     Returns
     -------
-    ndarray of bool, shape (n,)
+    inliers : ndarray of bool, shape (n,)
+        True where the vector is within the threshold on both axes.
 
     Examples
     --------

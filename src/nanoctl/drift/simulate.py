@@ -254,21 +254,21 @@ class SimulatedSequence:
     ----------
     frames : ndarray, shape (K, rows, cols)  [m]
     t : ndarray, shape (K,)  [s]
+    pixel_size : (float, float)  [m]
     drift_px : ndarray, shape (K, 2)  [px]
         ``(d_y, d_x)`` of each frame relative to frame 0.
     drift_m : ndarray, shape (K, 2)  [m]
     z : ndarray, shape (K,)  [m]
     temperature : ndarray, shape (K,)  [K]
-    pixel_size : (float, float)  [m]
     """
 
     frames: NDArray[np.float64]
     t: NDArray[np.float64]
+    pixel_size: tuple[float, float]
     drift_px: NDArray[np.float64]
     drift_m: NDArray[np.float64]
     z: NDArray[np.float64]
     temperature: NDArray[np.float64]
-    pixel_size: tuple[float, float]
 
 
 def simulate_sequence(rng: np.random.Generator, *, n_frames: int = 10, interval_s: float = 256.0,
@@ -336,7 +336,7 @@ def simulate_sequence(rng: np.random.Generator, *, n_frames: int = 10, interval_
                          rewrite=rewrite)
         if k in blank_frames:
             frames[k] = noise * rng.standard_normal((R, C))
-    return SimulatedSequence(frames, t, dpx, xy, z, temp, tuple(pixel_size))
+    return SimulatedSequence(frames, t, tuple(pixel_size), dpx, xy, z, temp)
 
 
 def shifted_sequence(img: NDArray[np.float64], rng: np.random.Generator, n: int, *, noise: float = 0.0,
