@@ -1,8 +1,10 @@
 """Every reader: drift 0 on the same image given twice; files that are not what their extension says exit 2 fast.
 
-Formats with files in ../shared/data/afm are read from there (``.asd``, ``.h5-jpk``, Bruker ``.000``-``.999``,
-``.sxm``); ``.gwy``, ``.stp``, ``.top`` and ``.topostats`` are written here (small writers of their documented
-layouts, read back by AFMReader) from a real image; ``.ibw`` and ``.jpk`` have no writer and no file here.
+Formats with files in ../shared/data/afm are read from there (``.asd`` v0 and v1, ``.h5-jpk``, Bruker
+``.000``-``.999``, ``.sxm``: every file format of its MANIFEST); ``.gwy``, ``.stp``, ``.top`` and ``.topostats`` are
+written here (small writers of their documented layouts, read back by AFMReader) from a real image; ``.ibw`` and
+``.jpk`` have no writer and no file there (their sample files are in the AFMReader 0.0.7 sdist only, see the
+MANIFEST), so they are not tested here.
 """
 
 import struct
@@ -16,11 +18,12 @@ from nanoctl.cli.main import main
 from nanoctl.drift.estimate import estimate_pair
 from nanoctl.drift.io import read_file
 
-PRESENT = {  # format: (file under ../shared/data/afm, channel that must exist)
-    "asd": ("afmreader-0.0.7/extra_sample.asd", "PH"),
-    "h5-jpk": ("afmreader-0.0.7/sample_0.h5-jpk", "height_retrace"),
-    "spm": ("playnano-0.1.0/spm_folder_0/000.102", "Height Sensor"),
-    "sxm": ("ethz-micro_matlab_nanonis/Si_7x7_028.sxm", "Current"),
+PRESENT = {  # format: (file under ../shared/data/afm, channel that must exist, a textured frame)
+    "asd": ("afmreader-0.0.7/extra_sample.asd", "PH", 20),  # .asd v0, two channels
+    "asd_v1": ("playnano-0.1.0/asd_sample_0.asd", "TP", 5),  # .asd v1, one channel (tip lost from ~20 on)
+    "h5-jpk": ("afmreader-0.0.7/sample_0.h5-jpk", "height_retrace", 3),
+    "spm": ("playnano-0.1.0/spm_folder_0/000.102", "Height Sensor", 0),
+    "sxm": ("ethz-micro_matlab_nanonis/Si_7x7_028.sxm", "Current", 0),
 }
 
 
@@ -89,9 +92,9 @@ def write_topostats(path, img_nm, nm_px):
 
 @pytest.mark.parametrize("kind", list(PRESENT), ids=list(PRESENT))
 def test_present_formats_zero_drift_and_channel(kind, afm_dir):
-    rel, other = PRESENT[kind]
+    rel, other, k = PRESENT[kind]
     arr, px, *_ = read_file(afm_dir / rel)
-    f = arr[min(20, arr.shape[0] - 1)]
+    f = arr[k]
     r = estimate_pair(f, f.copy())
     assert r.valid
     np.testing.assert_allclose(r.shift, 0.0, atol=1e-6)  # the same image: exactly no drift
