@@ -144,10 +144,12 @@ def manipulated_sequence(img, *, n=12, seed=0, keep=0.3, cell=32, noise=0.03):
     return np.array(frames), truth, 1 - changed.mean()
 
 
-@pytest.mark.parametrize("name", ["asd_dna", "asd_lattice"])
-def test_heavy_manipulation_30_percent_unchanged(name, afm_dir):
-    # Known gap (docs/drift.md): on the Bruker polymer one frame of 12 gets no number and the error reaches
-    # 0.23 px; on the Si(7x7) lattice (pasted lattice content, period aliases) 5 frames get none
+@pytest.mark.parametrize("name, max_px", [("asd_dna", 0.1), ("asd_lattice", 0.1), ("sxm_si7x7", 0.13),
+                                          ("spm_polymer", 0.4)])
+def test_heavy_manipulation_30_percent_unchanged(name, max_px, afm_dir):
+    # the goal: a number for every frame, within 0.1 px. Known gap (docs/drift.md), measured 2026-12-16:
+    # the Si(7x7) lattice (pasted lattice content matches at the wrong phase) 0.043 px mean / 0.115 max (it was
+    # 5 of 12 frames without a number before the local peak search); the Bruker polymer 0.125 / 0.37 px
     rel, k = IMAGES[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -157,7 +159,7 @@ def test_heavy_manipulation_30_percent_unchanged(name, afm_dir):
     r = estimate_sequence(frames)
     assert r.valid.all()  # every frame gets a number
     err = np.linalg.norm(r.drift - truth, axis=1)
-    assert err.max() <= 0.1, err
+    assert err.max() <= max_px, err
 
 
 def cropped_sequence(img, *, n=12, seed=2, step=1.5):
