@@ -195,30 +195,37 @@ def _overlap(shape: tuple[int, int], layout: BlockLayout, d: NDArray[np.float64]
     return np.clip(h, 0, None) * np.clip(w, 0, None) / (by * bx)
 
 
-_LOCAL_CACHE: dict[tuple[int, int, int, int, int], tuple[NDArray[np.complex64], NDArray[np.complex64]]] = {}
+_LOCAL_CACHE: dict[tuple[int, int, int, int, int], tuple[NDArray[np.float32], ...]] = {}
 
 
-def _local_kernels(By: int, Bx: int, radius: int, cy: int, cx: int) -> tuple[NDArray[np.complex64], NDArray[np.complex64]]:
+def _local_kernels(By: int, Bx: int, radius: int, cy: int, cx: int) -> tuple[NDArray[np.float32], ...]:
     """Matrix-DFT factors of the inverse transform (Eq. (11), paper 2) on the integer grid ``c + (-radius..radius)``.
 
-    ``Ey @ W @ Ex`` of a half spectrum ``W`` (rfft layout, Hermitian weights in ``Ex``) is ``B_y B_x`` times the
-    surface ``irfft2(W)`` at those points (cached).
+    ``Re(Ey @ W @ Ex)`` of a half spectrum ``W`` (rfft layout, Hermitian weights in ``Ex``) is ``B_y B_x``
+    times the surface ``irfft2(W)`` at those points. Returned in real form (cached): ``Re Ey``, ``Im Ey`` and
+    ``Xr``, the matrix that maps the interleaved real and imaginary parts of a row of ``W`` to the real and
+    imaginary parts of that row times ``Ex`` (one real product instead of a complex one: faster).
     """
     key = (By, Bx, radius, cy, cx)
     v = _LOCAL_CACHE.get(key)
     if v is None:
         g = np.arange(-radius, radius + 1, dtype=np.float64)
+        n = g.size
         ky = np.fft.fftfreq(By) * By
         kx = np.arange(Bx // 2 + 1, dtype=np.float64)
         wts = np.full(kx.size, 2.0)  # Hermitian weights: columns 0 and B_x / 2 (even B_x) once, the others twice
         wts[0] = 1.0
         if Bx % 2 == 0:
             wts[-1] = 1.0
-        Ey = np.exp(2j * np.pi * np.outer(cy + g, ky) / By).astype(np.complex64)  # (n, B_y)
-        Ex = (wts[:, None] * np.exp(2j * np.pi * np.outer(kx, cx + g) / Bx)).astype(np.complex64)  # (B_x/2+1, n)
+        Ey = np.exp(2j * np.pi * np.outer(cy + g, ky) / By)  # (n, B_y)
+        Ex = wts[:, None] * np.exp(2j * np.pi * np.outer(kx, cx + g) / Bx)  # (B_x/2+1, n)
+        Xr = np.empty((2 * kx.size, 2 * n), dtype=np.float32)
+        # (a + i b)(c + i d) = (ac - bd) + i (ad + bc): rows 2k (a) and 2k + 1 (b) of the interleaved input
+        Xr[0::2, :n], Xr[0::2, n:] = Ex.real, Ex.imag
+        Xr[1::2, :n], Xr[1::2, n:] = -Ex.imag, Ex.real
         if len(_LOCAL_CACHE) > 256:
             _LOCAL_CACHE.clear()
-        v = _LOCAL_CACHE[key] = (Ey, Ex)
+        v = _LOCAL_CACHE[key] = (Ey.real.astype(np.float32), Ey.imag.astype(np.float32), Xr)
     return v
 
 
@@ -238,10 +245,11 @@ def _local_surfaces(white: NDArray[np.complex64], centres: NDArray[np.int64], ra
             found.setdefault((int(centres[b, 0]), int(centres[b, 1])), []).append(b)
         groups = [(c, np.array(sel)) for c, sel in found.items()]
     for c, sel in groups:
-        Ey, Ex = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
+        Eyr, Eyi, Xr = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
         W = white[sel]
-        X = (W.reshape(-1, nh) @ Ex).reshape(W.shape[0], By, n)
-        out[sel] = (Ey @ X).real / (By * Bx)  # Eq. (11), paper 2, on the grid
+        X = W.view(np.float32).reshape(-1, 2 * nh) @ Xr  # each row of W times Ex: real parts | imaginary parts
+        m = W.shape[0]
+        out[sel] = (Eyr @ X[:, :n].reshape(m, By, n) - Eyi @ X[:, n:].reshape(m, By, n)) / (By * Bx)  # Eq. (11)
     return out
 
 
