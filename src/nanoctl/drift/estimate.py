@@ -584,12 +584,18 @@ class _Linker:
         return int(qy * np.round(d[0] / qy)), int(qx * np.round(d[1] / qx))
 
     def _predict(self, i: int, k: int) -> tuple[float, float] | None:
-        """The displacement of ``k`` against ``i`` predicted by the previous frame's provisional drift (None
-        without one or without the coarse stage)."""
+        """The displacement of ``k`` against ``i`` predicted by the previous frame's provisional drift, plus the
+        last step when that step is larger than the local search tolerates (steady fast drift); None without a
+        prediction or without the coarse stage."""
         if not self.p.coarse:
             return None
         d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
-        return (float(d[0]), float(d[1])) if np.all(np.isfinite(d)) else None
+        if not np.all(np.isfinite(d)):
+            return None
+        v = self.est.get(k - 1, np.nan) - self.est.get(k - 2, np.nan)
+        if np.all(np.isfinite(v)) and np.abs(v).max() >= self.p.local_radius - 1:
+            d = d + v  # constant velocity; a small step is left out (a random walk would double its error)
+        return float(d[0]), float(d[1])
 
     def _local_pair(self, i: int, j: int, pred: tuple[float, float]) -> PairResult:
         """``j`` against ``i`` with the current frame's windows moved by the prediction and each block's peak
