@@ -211,3 +211,41 @@ def test_fourier_shift_image_matches_scipy_and_is_exact_on_integers():
     # a sub-pixel shift: scipy.ndimage.fourier_shift of the full spectrum (real part), float32 rounding
     ref = np.fft.ifft2(fourier_shift(np.fft.fft2(smooth.astype(np.float64)), (0.37, -1.61))).real
     np.testing.assert_allclose(fourier_shift_image(smooth, 0.37, -1.61), ref, atol=1e-3 * np.abs(ref).max())
+
+
+def test_local_search_matches_whole_surface():
+    # the local measurement (a 7 x 7 matrix DFT near the prediction, Parseval's mean and spread) gives the same
+    # vectors, peaks and peak ratios as the whole inverse FFT and its candidate search, windows moved alike
+    from nanoctl.drift.estimate import EstimatorParams, _grad, prepare
+    from nanoctl.drift.phase_correlation import block_motion
+
+    base = _texture(4, n=320)
+    p = EstimatorParams()
+    a, b = _grad(_shift(base, (0, 0)), p), _grad(_shift(base, (2.3, -5.6)) + 0.01 * np.random.default_rng(2).normal(
+        size=(256, 256)), p)
+    lay, p = prepare(a.shape, p)
+    full = block_motion(a, b, lay, cur_offset=(2, -6))
+    loc = block_motion(a, b, lay, cur_offset=(2, -6), expect=(2.0, -6.0), radius=3)
+    ok = np.isfinite(full.vectors[:, 0])
+    assert ok.sum() >= 12
+    np.testing.assert_array_equal(loc.vectors[ok], full.vectors[ok])
+    np.testing.assert_allclose(loc.peak[ok], full.peak[ok], rtol=1e-4)  # float32 matrix product vs FFT
+    np.testing.assert_allclose(loc.peak_ratio[ok], full.peak_ratio[ok], rtol=0.01)  # Parseval: unit magnitudes
+    np.testing.assert_allclose(loc.fine[ok], full.fine[ok], atol=1e-3)
+
+
+def test_steady_fast_drift_sequence():
+    # the prediction experiment's set-up: 256 px frames drifting about (4, 13) px per frame (0.03 / 0.1 nm/s every
+    # 256 s, 1.95 nm/px), content leaving at the edges: beyond the local search's reach from the last value, so
+    # the whole search runs. Measured (2026-12-16) 0.034 px mean / 0.078 max; a constant-velocity prediction with
+    # the local measurement and no residual iteration gave 0.28 / 0.46 (and 0.033 / 0.107 with that iteration
+    # where the windows at the image edge cannot follow, which the code keeps)
+    px = 1.953125e-9
+    model = DriftModel(kind="varying", velocity=(0.03e-9, 0.1e-9), amplitude=0.05e-9, period=14400.0)
+    seq = simulate_sequence(np.random.default_rng(5), n_frames=30, interval_s=256.0, surface="texture", drift=model,
+                            shape=(256, 256), pixel_size=(px, px), margin=128)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = estimate_sequence(seq.frames)
+    err = np.linalg.norm(r.drift - seq.drift_px, axis=1)
+    assert r.valid.all() and err.mean() <= 0.1 and err.max() <= 0.2, err

@@ -339,22 +339,25 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             # (a 2 px limit left too few of the 16 blocks of a 256 x 256 frame: noisier)
             follow = inl & np.all(np.abs(bf.offsets - np.round(expect)) <= 4, axis=1)
             sel = np.nonzero(_thinned(follow if follow.sum() >= need else inl, lay, need))[0]
+            # the residual iteration is needed only when such blocks had to be kept (small frames, large offsets)
+            iterations = 0 if follow.sum() >= need else p.refine_iterations
         else:
             sel = np.nonzero(inl)[0]
+            iterations = p.refine_iterations
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
                                   around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
-        if p.refine_iterations > 0 and prev_fft is not None and "F" not in prev_fft:
+        if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
             import scipy.fft
 
             prev_fft["F"] = scipy.fft.rfft2(ga, workers=1)
-        for _ in range(p.refine_iterations):
+        for _ in range(iterations):
             # the windows are static while the content moves, which pulls a windowed correlation peak towards
             # zero by a few percent of the residual shift; so move the previous frame by the estimate (exact
             # Fourier shift) and measure what is left in the current frame's windows, which is then near zero
             ry, rx = residual_shift(ga, gb, lay, _thinned(inl, lay, need), (float(shift[0]), float(shift[1])),
                                     upsample=p.upsample,
-                                    cur_spectra=bf.cur_spectra,
+                                    cur_spectra=bf.cur_spectra if expect is None else None,  # (moved windows)
                                     prev_fft=prev_fft.get("F") if prev_fft is not None else None)
             shift = shift + np.array([ry, rx])
         if n_used < p.refine_unchanged_below * lay.n_blocks:
@@ -584,18 +587,16 @@ class _Linker:
         return int(qy * np.round(d[0] / qy)), int(qx * np.round(d[1] / qx))
 
     def _predict(self, i: int, k: int) -> tuple[float, float] | None:
-        """The displacement of ``k`` against ``i`` predicted by the previous frame's provisional drift, plus the
-        last step when that step is larger than the local search tolerates (steady fast drift); None without a
-        prediction or without the coarse stage."""
+        """The displacement of ``k`` against ``i`` predicted by the previous frame's provisional drift (None
+        without one or without the coarse stage).
+
+        Not constant velocity: frames drifting by more than the local search's few pixels per frame then
+        take the whole search with its residual iteration, which was more accurate on simulated sequences
+        with pushed particles (0.11 against 0.19 px per step; ``tests/drift/test_estimate.py``)."""
         if not self.p.coarse:
             return None
         d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
-        if not np.all(np.isfinite(d)):
-            return None
-        v = self.est.get(k - 1, np.nan) - self.est.get(k - 2, np.nan)
-        if np.all(np.isfinite(v)) and np.abs(v).max() >= self.p.local_radius - 1:
-            d = d + v  # constant velocity; a small step is left out (a random walk would double its error)
-        return float(d[0]), float(d[1])
+        return (float(d[0]), float(d[1])) if np.all(np.isfinite(d)) else None
 
     def _local_pair(self, i: int, j: int, pred: tuple[float, float]) -> PairResult:
         """``j`` against ``i`` with the current frame's windows moved by the prediction and each block's peak
@@ -671,8 +672,9 @@ class _Linker:
             # sub-pixel step; the keyframe measurement keeps it
             self.p_neighbour = dataclasses.replace(self.p, refine_iterations=0)
             # the windows of the local measurement move with the prediction: the residual left in them is below
-            # a pixel, so the static-window pull that the residual iteration removes is negligible
-            self.p_local = dataclasses.replace(self.p, refine_iterations=0)
+            # a pixel, so the static-window pull that the residual iteration removes is negligible; it runs only
+            # when too few windows could follow (see _pair_core)
+            self.p_local = self.p
             self.shape = h.shape
         else:
             g = _grad(h, self.p)
