@@ -39,7 +39,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl.drift._graph import solve_graph
-from nanoctl.drift.gradient import GRADIENTS, gradient_image
+from nanoctl.drift._lucas_kanade import refine_unchanged
+from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
                                              refine_blocks, residual_shift, whole_image_shift)
 from nanoctl.drift.rejection import REJECTIONS, reject_robust, reject_threshold
@@ -68,6 +69,17 @@ class EstimatorParams:
         A candidate must overlap at least this fraction of its block.
     normalised_mse : bool
         Verify with the MSE of normalised overlaps (default) or the raw MSE (as printed).
+    local_radius : int  [px]
+        In a sequence, a frame is first measured with each block's peak searched only within this many
+        pixels of the displacement predicted from the previous frame (the whole search follows when that
+        gives no strong match).
+    refine_unchanged_below : float
+        With ``subpixel``, a pair whose inlier blocks are fewer than this fraction of all blocks (much of the
+        frame changed) is refined by weighted Lucas-Kanade iterations on its matching tiles
+        (:func:`~nanoctl.drift._lucas_kanade.refine_unchanged`); 0 (default) disables. Measured on the
+        heavy-manipulation sequences of tests/drift with 0.7: the Bruker polymer 0.125 -> 0.047 px mean
+        (0.37 -> 0.15 max), but the Si(7x7) lattice 0.043 -> 0.088 px mean (pasted lattice content matches
+        at the wrong phase), so it is not on by default.
     rejection : {"robust", "threshold"}
         Median/MAD, or the paper's mean and threshold ``epsilon_px``.
     epsilon_px : float  [px]
@@ -114,6 +126,8 @@ class EstimatorParams:
     n_candidates: int = 4  # Deviation: "several candidates" (Sec. III.B, paper 2); the number is ours
     min_overlap: float = 0.5
     normalised_mse: bool = True
+    local_radius: int = 3
+    refine_unchanged_below: float = 0.0
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
     mad_k: float = 3.0
@@ -148,6 +162,8 @@ class EstimatorParams:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
         if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
             raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if self.local_radius < 2:
+            raise InputError(f"local_radius must be >= 2 px, got {self.local_radius}.")
         if self.old_keyframes < 0 or not self.max_disagreement_px > 0:
             raise InputError("old_keyframes must be >= 0 and max_disagreement_px > 0 px.")
         for name in ("block", "search"):
@@ -229,6 +245,10 @@ def _grad(h: NDArray[np.float64], p: EstimatorParams) -> NDArray[np.float32]:
         from scipy.ndimage import gaussian_filter
 
         h = gaussian_filter(h, p.smooth_px, mode="nearest")
+    if p.gradient != "none":
+        # one compiled pass: the gradient and the unit-RMS scaling below
+        return unit_gradient(np.ascontiguousarray(h, dtype=np.float64), p.gradient == "vertical",
+                             np.empty(h.shape, dtype=np.float32))
     g = gradient_image(h, p.gradient, dtype=np.float64)
     # scale to unit RMS: heights in metres (~1e-9) would make float32 spectra products denormal (slow, inexact)
     s = float(np.sqrt(np.mean(g * g)))
@@ -261,13 +281,17 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                prev_spectra: NDArray[np.complex64] | None = None,
                cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
                prev_offset: tuple[int, int] = (0, 0), fields: list | None = None,
-               prev_fft: dict | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
+               prev_fft: dict | None = None, cur_offset: tuple[int, int] = (0, 0),
+               expect: tuple[float, float] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair).
 
     ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
     ``prev_spectra`` are the previous frame's block spectra at the windows of ``prev_offset``. The block
     field is appended to ``fields`` when given (its previous-frame spectra can be reused). ``prev_fft`` holds
     (key ``"F"``) the previous frame's whole-image ``rfft2`` for the residual iteration, filled when empty.
+    ``cur_offset`` moves the current frame's windows and ``expect`` (a predicted displacement) limits each
+    block's peak search to ``params.local_radius`` px around it (see
+    :func:`~nanoctl.drift.phase_correlation.block_motion`).
     """
     coarse = (0, 0)
     if offset is not None:
@@ -276,7 +300,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         coarse, _, _ = whole_image_shift(ga, gb, min_overlap=0.25)
     bf = block_motion(ga, gb, lay, offset=coarse, n_candidates=p.n_candidates, min_overlap=p.min_overlap,
                       normalised=p.normalised_mse, prev_spectra=prev_spectra,
-                      cur_spectra=cur_spectra, prev_offset=prev_offset)
+                      cur_spectra=cur_spectra, prev_offset=prev_offset, cur_offset=cur_offset, expect=expect,
+                      radius=p.local_radius)
     if fields is not None:
         fields.append(bf)
     usable = np.isfinite(bf.vectors[:, 0]) & (bf.peak_ratio >= p.min_peak_ratio)
@@ -307,23 +332,42 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             n_rej += n_used - int(inl2.sum())
             inl = inl2
             n_used = int(inl.sum())
-        sel = np.nonzero(inl)[0]
+        if expect is not None:
+            # blocks at the image edge whose current window could not follow the prediction (by more than 4 px)
+            # hold a large residual in their windows, which the static windows pull towards zero (about 0.4 %
+            # of it on the benchmark's sequence): left out of the sub-pixel step when enough others remain
+            # (a 2 px limit left too few of the 16 blocks of a 256 x 256 frame: noisier)
+            follow = inl & np.all(np.abs(bf.offsets - np.round(expect)) <= 4, axis=1)
+            sel = np.nonzero(_thinned(follow if follow.sum() >= need else inl, lay, need))[0]
+            # the residual iteration is needed only when such blocks had to be kept (small frames, large offsets)
+            iterations = 0 if follow.sum() >= need else p.refine_iterations
+        else:
+            sel = np.nonzero(inl)[0]
+            iterations = p.refine_iterations
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
                                   around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
-        if p.refine_iterations > 0 and prev_fft is not None and "F" not in prev_fft:
+        if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
             import scipy.fft
 
             prev_fft["F"] = scipy.fft.rfft2(ga, workers=1)
-        for _ in range(p.refine_iterations):
+        for _ in range(iterations):
             # the windows are static while the content moves, which pulls a windowed correlation peak towards
             # zero by a few percent of the residual shift; so move the previous frame by the estimate (exact
             # Fourier shift) and measure what is left in the current frame's windows, which is then near zero
             ry, rx = residual_shift(ga, gb, lay, _thinned(inl, lay, need), (float(shift[0]), float(shift[1])),
                                     upsample=p.upsample,
-                                    cur_spectra=bf.cur_spectra,
+                                    cur_spectra=bf.cur_spectra if expect is None else None,  # (moved windows)
                                     prev_fft=prev_fft.get("F") if prev_fft is not None else None)
             shift = shift + np.array([ry, rx])
+        if n_used < p.refine_unchanged_below * lay.n_blocks:
+            # much of the frame changed (few blocks agree): refine on the pixels of the tiles that still match
+            if prev_fft is not None and "F" not in prev_fft:
+                import scipy.fft
+
+                prev_fft["F"] = scipy.fft.rfft2(ga, workers=1)
+            shift = np.array(refine_unchanged(ga, gb, (float(shift[0]), float(shift[1])),
+                                              spectrum=prev_fft.get("F") if prev_fft is not None else None))
     else:
         shift = mean
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, n_blank, quality, coarse, bf.vectors, inl,
@@ -379,13 +423,13 @@ class SequenceResult:
         The frame of that measurement: its keyframe, an earlier keyframe, or the previous frame (-1: none).
     valid : ndarray of bool, shape (K,)
         The frame has a number.
+    origin : int
+        The frame whose drift is 0: the earliest frame of the largest group of linked frames; -1 when no
+        pair matched.
     n_used, n_rejected, n_blank : ndarray of int, shape (K,)
         Blocks of the ``reference`` measurement (inliers, rejected outliers, without texture).
     quality : ndarray, shape (K,)
         Median phase-correlation peak of those inlier blocks (1 = perfect translation).
-    origin : int
-        The frame whose drift is 0: the earliest frame of the largest group of linked frames; -1 when no
-        pair matched.
     pairs : list of PairResult or None
         The ``reference`` measurement of each frame (the failed keyframe measurement for frames without
         one; None for the first frame), for vector-field figures.
@@ -406,11 +450,11 @@ class SequenceResult:
     steps: NDArray[np.float64]
     reference: NDArray[np.int64]
     valid: NDArray[np.bool_]
+    origin: int
     n_used: NDArray[np.int64]
     n_rejected: NDArray[np.int64]
     n_blank: NDArray[np.int64]
     quality: NDArray[np.float64]
-    origin: int
     pairs: list
     params: EstimatorParams
     residual: NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros(0))
@@ -542,12 +586,46 @@ class _Linker:
         qy, qx = (max(1, s // 16) for s in self.lay.search)
         return int(qy * np.round(d[0] / qy)), int(qx * np.round(d[1] / qx))
 
+    def _predict(self, i: int, k: int) -> tuple[float, float] | None:
+        """The displacement of ``k`` against ``i`` predicted by the previous frame's provisional drift (None
+        without one or without the coarse stage).
+
+        Not constant velocity: frames drifting by more than the local search's few pixels per frame then
+        take the whole search with its residual iteration, which was more accurate on simulated sequences
+        with pushed particles (0.11 against 0.19 px per step; ``tests/drift/test_estimate.py``)."""
+        if not self.p.coarse:
+            return None
+        d = self.est.get(k - 1, np.nan) - self.est.get(i, np.nan)
+        return (float(d[0]), float(d[1])) if np.all(np.isfinite(d)) else None
+
+    def _local_pair(self, i: int, j: int, pred: tuple[float, float]) -> PairResult:
+        """``j`` against ``i`` with the current frame's windows moved by the prediction and each block's peak
+        searched near it; ``i``'s spectra (unmoved windows) are kept for the next frames."""
+        fields: list = []
+        cached = self.spectra.setdefault(i, {})
+        o = (int(np.round(pred[0])), int(np.round(pred[1])))
+        r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, self.p_local, prev_spectra=cached.get((0, 0)),
+                           cur_spectra=self.spectra.get(j, {}).get((0, 0)) if o == (0, 0) else None,
+                           offset=(0, 0), fields=fields, cur_offset=o, expect=pred,
+                           prev_fft=self.image_fft.setdefault(i, {}))
+        cached[(0, 0)] = fields[0].prev_spectra
+        if o == (0, 0):
+            self.spectra.setdefault(j, {})[(0, 0)] = cs
+        return r
+
     def _measure(self, i: int, j: int) -> PairResult:
         p = self.p
         self.attempts.append((i, j))
         hint = self._hint(i, j)
+        pred = self._predict(i, j)
         r = None
-        if hint is not None:
+        if pred is not None:
+            # Deviation (speed, beyond the paper): a frame is first measured near its predicted displacement
+            # (windows moved with it, a local peak search); the whole search runs only when that fails
+            r = self._local_pair(i, j, pred)
+            if not r.valid or r.n_used < self._strong():
+                r = None
+        if r is None and hint is not None:
             # Deviation (speed, beyond the paper): the coarse stage runs only when the predicted offset fails
             r = self._block_pair(i, j, hint)
             if not r.valid or r.n_used < self._strong():
@@ -593,6 +671,10 @@ class _Linker:
             # Deviation (speed): the neighbour measurement (a small step) skips the residual iteration of the
             # sub-pixel step; the keyframe measurement keeps it
             self.p_neighbour = dataclasses.replace(self.p, refine_iterations=0)
+            # the windows of the local measurement move with the prediction: the residual left in them is below
+            # a pixel, so the static-window pull that the residual iteration removes is negligible; it runs only
+            # when too few windows could follow (see _pair_core)
+            self.p_local = self.p
             self.shape = h.shape
         else:
             g = _grad(h, self.p)
@@ -613,9 +695,7 @@ class _Linker:
         rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
         found = [(self.key, rk)] if rk.valid else []
         rp = None
-        # the previous frame's measurement stays even when the keyframe matches well: dropping it (one edge per
-        # frame) made the noisy Si(7x7) sequence 0.001 px worse than its limit in tests/drift
-        if k - 1 != self.key:
+        if k - 1 != self.key and not (rk.valid and rk.n_used >= strong):
             rp = self._measure(k - 1, k)
             if rp.valid:
                 found.append((k - 1, rp))
@@ -707,7 +787,7 @@ class _Linker:
                     steps[k] = r.shift
         valid = np.all(np.isfinite(sol.drift), axis=1)
         kept = [e for e, u in zip(edges, sol.kept) if u]
-        return SequenceResult(sol.drift, steps, ref, valid, n_used, n_rej, n_blank, quality, sol.origin,
+        return SequenceResult(sol.drift, steps, ref, valid, sol.origin, n_used, n_rej, n_blank, quality,
                               list(self.pairs), p, sol.residual, sol.flagged, list(self.keys), kept)
 
 
