@@ -10,6 +10,7 @@ dt = 40, 20, 10, 5 us: halving dt does not change them) and the timings.
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -17,7 +18,6 @@ from pathlib import Path
 
 import pytest
 
-from nanoctl._jit import pure
 from nanoctl.experiments import pushing
 
 
@@ -39,12 +39,12 @@ def test_case_compiled(benchmark):
 @pytest.mark.benchmark(group="pushing-closed-loop")
 def test_loop_pure_python_reference(benchmark):
     cfg = _cfg(**{"sim.push_length": 20e-9, "sim.hold_s": 0.0, "control.pre_s": 0.0})
-    orig = pushing.closed_loop_k
-    pushing.closed_loop_k = pure(orig)
+    orig = pushing.closed_loop
+    pushing.closed_loop = functools.partial(orig, compiled=False)
     try:
         res = benchmark.pedantic(pushing.run_case, args=(cfg, "nn_rough"), rounds=1, iterations=1)
     finally:
-        pushing.closed_loop_k = orig
+        pushing.closed_loop = orig
     assert res["summary"]["n_steps"] == 2000
 
 
@@ -58,12 +58,12 @@ def main(out_dir: Path) -> dict:
     t0 = time.perf_counter()
     pushing.run_case(small, "nn_rough")
     t_small_c = time.perf_counter() - t0
-    orig = pushing.closed_loop_k
-    pushing.closed_loop_k = pure(orig)
+    orig = pushing.closed_loop
+    pushing.closed_loop = functools.partial(orig, compiled=False)
     t0 = time.perf_counter()
     pushing.run_case(small, "nn_rough")
     t_small_p = time.perf_counter() - t0
-    pushing.closed_loop_k = orig
+    pushing.closed_loop = orig
     dts = [40e-6, 20e-6, 10e-6, 5e-6]
     study = {}
     for name in ("nn_rough", "pd_rough"):

@@ -1,11 +1,11 @@
 """End-to-end tests of the ``pushing`` experiment (paper 3) on the QUICK configuration."""
 
+import functools
 import json
 
 import numpy as np
 import pytest
 
-from nanoctl._jit import pure
 from nanoctl.config import apply_overrides, validate
 from nanoctl.experiments import pushing
 from nanoctl.experiments.registry import Progress, resolve_config, run_experiment
@@ -74,12 +74,12 @@ def test_closed_loop_compiled_matches_pure():
     spec = pushing.case_spec(name)
     ref_run = pushing.run_case(cfg, name)
     # rerun the same loop with the pure-Python kernels on the same inputs
-    orig = pushing.closed_loop_k
+    orig = pushing.closed_loop
     try:
-        pushing.closed_loop_k = pure(orig)
+        pushing.closed_loop = functools.partial(orig, compiled=False)
         pure_run = pushing.run_case(cfg, name)
     finally:
-        pushing.closed_loop_k = orig
+        pushing.closed_loop = orig
     assert spec["controller"] == "nn"
     np.testing.assert_allclose(pure_run["series"]["s"], ref_run["series"]["s"], rtol=1e-9, atol=1e-20)
 

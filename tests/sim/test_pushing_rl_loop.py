@@ -153,13 +153,13 @@ def test_nn_loop_compiled_matches_pure_and_records_r_over_lambda(setup):
     om, q, lam, kv, kf, ins = cfg.arrays()
     ref = np.hstack([S["pos"][:n], S["vel"][:n], np.zeros((n, 3))])
     outs = []
-    for loop in (run_pushing_nn_loop, pure(run_pushing_nn_loop)):
+    for compiled in (True, False):
         W = st.W_hat.copy()
         o = [np.zeros((n + 1, 6)), np.zeros((n + 1, 2)), np.zeros((n + 1, 8)), np.zeros((n, 3)), np.zeros((n, 3)),
              np.zeros((n, 2))]
-        k = loop(np.zeros(6), S["P0"], p.indentation0, p.as_array(), S["sub"].modes, DT, 1, ref, S["dist"][:n],
+        k = run_pushing_nn_loop(np.zeros(6), S["P0"], p.indentation0, p.as_array(), S["sub"].modes, DT, 1, ref, S["dist"][:n],
                  S["sc"][:n + 1], 1e-3, cfg.zeta_d, W, st.V, cfg.learning_rate, cfg.zeta_d, om, q, lam, kv, kf, ins,
-                 *o)
+                 *o, compiled=compiled)
         assert k == n
         outs.append((o, W))
     (a, Wa), (b, Wb) = outs

@@ -66,7 +66,11 @@ def _closed_rollout(dyn, p, x0, dt, substeps, Xb, Ub, kff, K, alpha, u_max):
 
 @kernel
 def linearize_trajectory(dyn, p, X, U, dt, substeps, uref_fn, h):
-    """``A[k] = dF/dx``, ``B[k] = dF/du`` and ``Jr[k] = du_ref/dx`` along (X, U), central differences."""
+    """``A[k] = dF/dx``, ``B[k] = dF/du`` and ``Jr[k] = du_ref/dx`` along (X, U), central differences.
+
+    Column ``c < n`` of ``[A[k], B[k]]`` perturbs state ``c``, column ``n + j`` input ``j``: one call of the
+    map per side of the difference, so the map is compiled into this kernel once (cold start), not four times.
+    """
     N, m = U.shape
     n = X.shape[1]
     A = np.empty((N, n, n))
@@ -74,14 +78,18 @@ def linearize_trajectory(dyn, p, X, U, dt, substeps, uref_fn, h):
     Jr = np.empty((N + 1, m, n))
     for k in range(N + 1):
         if k < N:
-            for i in range(n):
+            for c in range(n + m):
                 xp = X[k].copy(); xm = X[k].copy()
-                xp[i] += h; xm[i] -= h
-                A[k, :, i] = (rk4_zoh(dyn, k * dt, xp, U[k], p, dt, substeps) - rk4_zoh(dyn, k * dt, xm, U[k], p, dt, substeps)) / (2 * h)
-            for j in range(m):
                 up = U[k].copy(); um = U[k].copy()
-                up[j] += h; um[j] -= h
-                B[k, :, j] = (rk4_zoh(dyn, k * dt, X[k], up, p, dt, substeps) - rk4_zoh(dyn, k * dt, X[k], um, p, dt, substeps)) / (2 * h)
+                if c < n:
+                    xp[c] += h; xm[c] -= h
+                else:
+                    up[c - n] += h; um[c - n] -= h
+                d = (rk4_zoh(dyn, k * dt, xp, up, p, dt, substeps) - rk4_zoh(dyn, k * dt, xm, um, p, dt, substeps)) / (2 * h)
+                if c < n:
+                    A[k, :, c] = d
+                else:
+                    B[k, :, c - n] = d
         for i in range(n):
             xp = X[k].copy(); xm = X[k].copy()
             xp[i] += h; xm[i] -= h

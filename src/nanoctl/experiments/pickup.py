@@ -244,7 +244,7 @@ def controller(cfg: Config, name: str, rng: np.random.Generator):
 
 
 # ------------------------------------------------------------------ the compiled loop
-@kernel
+@kernel(inline=True)  # merged into the loop: no separately optimised copy of all four controllers (cold start)
 def _ctrl(kind, c, s, y, D0):
     if kind == 0:
         return pd_step(c, s, y, D0)

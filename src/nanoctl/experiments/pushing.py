@@ -18,7 +18,7 @@ Gains (paper 3 gives none): ``control.gain_rule = "band"`` designs F and K_v for
 damped adaptation loop (:func:`nanoctl.control.nn_force.band_gains`); the PD uses the same K_v.
 
 The closed loop is the compiled force loop shared with ``pushing_rl``
-(:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`, through :func:`closed_loop_k`): the controller at the sample time
+(:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`, through :func:`closed_loop`): the controller at the sample time
 ``dt`` (zero-order hold), the plant integrated by RK4 with ``substeps`` per sample, the particle
 moved quasi-statically each sample (:mod:`nanoctl.plants.pushing`).
 
@@ -42,7 +42,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from nanoctl._jit import kernel
+from nanoctl._jit import pure
 from nanoctl.config import StrictModel
 from nanoctl.control.nn_force import NNForceConfig, band_gains, init as nn_init
 from nanoctl.experiments.registry import claim
@@ -143,15 +143,19 @@ QUICK = {"sim.push_length": 300e-9, "sim.hold_s": 0.05, "sim.settle_s": 0.2, "si
 
 
 # ---------------------------------------------------------------- the compiled closed loop
-@kernel
-def closed_loop_k(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zeta0, W0, V, F, zeta_d,
-                  omega, Q, lam, kv, kf, in_scale):
+def closed_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zeta0, W0, V, F, zeta_d,
+                omega, Q, lam, kv, kf, in_scale, *, compiled=True):
     """Run the pushing loop for ``ref.shape[0]`` samples (:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`).
 
     ``ref`` (n, 9): ``[s_d, s_d', s_d'']`` per sample; ``dist`` (n, 3) disturbance [m];
     ``sc`` (n + 1, 2) true drift at the sample instants [m]. Returns ``(X (n+1, 6), Ppos (n+1, 2),
-    OUT (n+1, 8), TAU (n, 3), FHAT (n, 3), NW (n+1,), W_final)``.
+    OUT (n+1, 8), TAU (n, 3), FHAT (n, 3), NW (n+1,), W_final)``. ``compiled=False`` runs the same loop
+    source uncompiled (the reference the tests compare against).
+
+    A plain function around the compiled force loop (the arrays are allocated here): a compiled wrapper
+    would link and re-optimise the whole force loop once more on a cold cache (seconds) for no run-time gain.
     """
+    loop = run_pushing_force_loop if compiled else pure(run_pushing_force_loop)
     n = ref.shape[0]
     X = np.full((n + 1, 6), np.nan)
     PP = np.full((n + 1, 2), np.nan)
@@ -160,10 +164,10 @@ def closed_loop_k(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zet
     FHAT = np.zeros((n, 3))
     En = np.zeros((n, 3))
     Norms = np.zeros((n, 2))
-    W = W0.copy()
+    W = np.array(W0, dtype=float, order="C")  # a copy: tuned in place by the loop
     OUT[0, 0] = zeta0
-    run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, np.inf, zeta0, W, V, F, zeta_d,
-                           omega, Q, lam, kv, kf, in_scale, X, PP, OUT, TAU, En, FHAT, Norms)
+    loop(bool(use_nn), x0, P0, float(d0), p, modes, float(dt), int(substeps), ref, dist, sc, np.inf, float(zeta0),
+         W, V, float(F), float(zeta_d), omega, Q, lam, kv, kf, in_scale, X, PP, OUT, TAU, En, FHAT, Norms)
     NW = np.zeros(n + 1)
     NW[1:] = Norms[:, 0]
     return X, PP, OUT, TAU, FHAT, NW, W
@@ -353,7 +357,7 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     if n_pre > 0:
         ref_pre = np.zeros((n_pre, 9))
         ref_pre[:, 0:3] = ref[0, 0:3]
-        X0, _, _, _, _, _, W = closed_loop_k(
+        X0, _, _, _, _, _, W = closed_loop(
             use_nn, x_start, np.array([1.0, 1.0]), params.indentation0, pvec, sub.modes, dt, sc.substeps, ref_pre,
             UniformNoise(bound=bound).sample(rng_d, n_pre, 3, dt), np.zeros((n_pre + 1, 2)), 0.0, W, state.V, F,
             c.zeta_d, om, q, lam, kv, np.zeros(3), in_scale)
@@ -363,7 +367,7 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     P0 = c0 * params.direction  # the particle touching the tip at A in the reference image (sample frame)
     touching0 = np.linalg.norm(P0 + s_c[0] - x_start[:2]) <= c0 + params.gap_tolerance
     zeta0 = c.zeta_d if touching0 else 0.0
-    X, PP, OUT, TAU, FHAT, NW, _ = closed_loop_k(
+    X, PP, OUT, TAU, FHAT, NW, _ = closed_loop(
         use_nn, x_start, P0, params.indentation0, pvec, sub.modes, dt, sc.substeps, ref, dist, s_c, zeta0, W,
         state.V, F, c.zeta_d, om, q, lam, kv, kf, in_scale)
     OUT[0, 3] = max(np.linalg.norm(P0 + s_c[0] - x_start[:2]) - c0, 0.0) if not touching0 else 0.0

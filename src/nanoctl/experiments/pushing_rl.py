@@ -52,6 +52,7 @@ Choices where the paper is silent (all in ``Config``):
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import replace
@@ -383,7 +384,7 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, compiled: bool = True,
         om, q, lam, kv, kf, ins = ncfg.arrays()
         W = st.W_hat.copy()
         rr = np.hstack([ref["pos"], ref["vel"], ref["acc"]])[:N]
-        loop = run_pushing_nn_loop if compiled else pure(run_pushing_nn_loop)
+        loop = functools.partial(run_pushing_nn_loop, compiled=compiled)
         gains = (W, st.V, ncfg.learning_rate, ncfg.zeta_d, om, q, lam, kv, kf, ins)
         k1 = n_pre
         if n_pre:

@@ -33,7 +33,7 @@ Divergence: both loops stop at the first non-finite state or ``|x| > x_bound`` a
 completed samples, so the caller keeps what it had.
 
 The uncompiled references are ``nanoctl._jit.pure(run_pushing_rl_loop)`` and
-``pure(run_pushing_nn_loop)``: the same source run by Python (tests compare them).
+``run_pushing_nn_loop(..., compiled=False)``: the same source run by Python (tests compare them).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from nanoctl._jit import kernel
+from nanoctl._jit import kernel, pure
 from nanoctl.control.adaptive_critic import ac_act_and_learn, ac_features
 from nanoctl.control.nn_force import nn_force_control_k, nn_force_update_k
 from nanoctl.control.pushing_pd import pd_control_k
@@ -181,14 +181,16 @@ def run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist
     return n
 
 
-@kernel
 def run_pushing_nn_loop(x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0,
                         W, V, F, zeta_d, omega, Q, lam, kv, kf, in_scale,
-                        X, PP, OUT, U, En, Norms):
-    """:func:`run_pushing_force_loop` with the NN force controller (the "traditional NN" of Sec. VI, paper 4)."""
-    # always True, but a run-time bool: the constant True would be typed Literal[bool](True) and compile a
-    # second specialisation of the force loop next to the one the pushing experiment uses (seconds, cold)
-    use_nn = ref.shape[0] >= 0
-    return run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, x_bound, zeta0, W, V, F,
-                                  zeta_d, omega, Q, lam, kv, kf, in_scale, X, PP, OUT, U, En,
-                                  np.zeros((ref.shape[0], 3)), Norms)
+                        X, PP, OUT, U, En, Norms, *, compiled=True):
+    """:func:`run_pushing_force_loop` with the NN force controller (the "traditional NN" of Sec. VI, paper 4).
+
+    A plain function, so that the compiled force loop is the very specialisation the pushing experiment
+    uses (a compiled wrapper would link and re-optimise the whole loop once more on a cold cache);
+    ``compiled=False`` runs the same loop source uncompiled.
+    """
+    loop = run_pushing_force_loop if compiled else pure(run_pushing_force_loop)
+    return loop(True, x0, P0, float(d0), p, modes, float(dt), int(substeps), ref, dist, sc, float(x_bound),
+                float(zeta0), W, V, float(F), float(zeta_d), omega, Q, lam, kv, kf, in_scale, X, PP, OUT, U, En,
+                np.zeros((ref.shape[0], 3)), Norms)
