@@ -47,7 +47,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.pushing_pd import StageGains, check_stage_gains, filtered_error_k
+from nanoctl.control.pushing_pd import (
+    StageGains,
+    check_stage_gains,
+    filtered_error_k,
+    split_measurement,
+)
 from nanoctl.nn.approximator import hidden, nn_output, random_input_weights
 
 __all__ = ["NNForceConfig", "NNForceState", "init", "step", "nn_force_control_k", "nn_force_update_k",
@@ -132,14 +137,10 @@ def step(config: NNForceConfig, state: NNForceState, y: NDArray[np.float64],
     state, u, signals
         New state, ``tau`` (3,) [m], and ``{"r", "f_hat", "norm_W"}``.
     """
-    y = np.asarray(y, float)
-    ref = np.asarray(r, float)
-    if y.shape != (7,) or ref.shape != (9,):
-        raise ValueError(f"nn_force.step: y must have shape (7,), r shape (9,); got {y.shape}, {ref.shape}.")
+    s, s_dot, zeta, s_d, sd_dot, sd_ddot = split_measurement("nn_force.step", y, r)
     om, q, lam, kv, kf, sc = config.arrays()
-    tau, rr, phi, f_hat = nn_force_control_k(state.W_hat, state.V, y[:3].copy(), y[3:6].copy(), ref[:3].copy(),
-                                             ref[3:6].copy(), ref[6:9].copy(), float(y[6]), config.zeta_d,
-                                             om, q, lam, kv, kf, sc)
+    tau, rr, phi, f_hat = nn_force_control_k(state.W_hat, state.V, s, s_dot, s_d, sd_dot, sd_ddot, zeta,
+                                             config.zeta_d, om, q, lam, kv, kf, sc)
     W = nn_force_update_k(state.W_hat, phi, rr, config.learning_rate, config.dt)
     return NNForceState(W_hat=W, V=state.V), tau, {"r": rr, "f_hat": f_hat, "norm_W": np.array(np.linalg.norm(W))}
 

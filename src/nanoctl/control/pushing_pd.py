@@ -41,8 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import InputError
 
-__all__ = ["StageGains", "check_stage_gains", "PushingPDConfig", "PushingPDState", "init", "step", "filtered_error_k", "pd_control_k",
+__all__ = ["StageGains", "check_stage_gains", "PushingPDConfig", "PushingPDState", "init", "step", "split_measurement", "filtered_error_k", "pd_control_k",
            "gains_from_bandwidth"]
 
 
@@ -138,29 +139,28 @@ def init(config: PushingPDConfig, rng: np.random.Generator) -> PushingPDState:
     return PushingPDState(r=np.zeros(3))
 
 
-def step(config: PushingPDConfig, state: PushingPDState, y: NDArray[np.float64],
-         r: NDArray[np.float64]) -> tuple[PushingPDState, NDArray[np.float64], dict[str, NDArray[np.float64]]]:
-    """One control sample.
+def split_measurement(who: str, y, r) -> tuple[NDArray[np.float64], ...]:
+    """``(s, s', zeta_z, s_d, s_d', s_d'')`` of a pushing controller's measurement ``y`` (7,) and reference ``r`` (9,).
 
-    Parameters
-    ----------
-    config : PushingPDConfig
-    state : PushingPDState
-    y : ndarray, shape (7,)
-        Measurement ``[x_s, y_s, z_s, x_s', y_s', z_s', zeta_z]`` [m, m/s, m].
-    r : ndarray, shape (9,)
-        Reference ``[s_d, s_d', s_d'']`` [m, m/s, m/s^2].
-
-    Returns
-    -------
-    state, u, signals
-        New state, the input ``tau`` (3,) [m], and ``{"r": filtered error (3,)}``.
+    ``y = [x_s, y_s, z_s, x_s', y_s', z_s', zeta_z]`` [m, m/s, m], ``r = [s_d, s_d', s_d'']`` [m, m/s, m/s^2]
+    (the layout of :func:`step` here and of :func:`nanoctl.control.nn_force.step`); ``who`` names the caller in
+    the :class:`~nanoctl.errors.InputError` raised for other shapes.
     """
     y = np.asarray(y, float)
     ref = np.asarray(r, float)
     if y.shape != (7,) or ref.shape != (9,):
-        raise ValueError(f"pushing_pd.step: y must have shape (7,), r shape (9,); got {y.shape}, {ref.shape}.")
+        raise InputError(f"{who}: y must have shape (7,), r shape (9,); got {y.shape}, {ref.shape}.")
+    return y[:3].copy(), y[3:6].copy(), float(y[6]), ref[:3].copy(), ref[3:6].copy(), ref[6:9].copy()
+
+
+def step(config: PushingPDConfig, state: PushingPDState, y: NDArray[np.float64],
+         r: NDArray[np.float64]) -> tuple[PushingPDState, NDArray[np.float64], dict[str, NDArray[np.float64]]]:
+    """One control sample of the PD (5.6) without the contact model.
+
+    ``y`` (7,) and ``r`` (9,) are the measurement and reference of :func:`split_measurement`. Returns the new
+    state, the input ``tau`` (3,) [m] and the signals ``{"r": filtered error (3,)}``.
+    """
+    s, s_dot, zeta, s_d, sd_dot, sd_ddot = split_measurement("pushing_pd.step", y, r)
     om, q, lam, kv, kf = config.arrays()
-    tau, rr = pd_control_k(y[:3].copy(), y[3:6].copy(), ref[:3].copy(), ref[3:6].copy(), ref[6:9].copy(),
-                           float(y[6]), config.zeta_d, om, q, lam, kv, kf)
+    tau, rr = pd_control_k(s, s_dot, s_d, sd_dot, sd_ddot, zeta, config.zeta_d, om, q, lam, kv, kf)
     return PushingPDState(r=rr), tau, {"r": rr}

@@ -44,11 +44,9 @@ from pydantic import Field
 
 from nanoctl._jit import pure
 from nanoctl.config import StrictModel
-from nanoctl.control.nn_force import NNForceConfig, band_gains, init as nn_init
 from nanoctl.experiments.registry import claim
-from nanoctl.physics.contact import ContactParams
-from nanoctl.plants.piezo_stage import PiezoStageParams
-from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params
+from nanoctl.experiments._pushing_setup import nn_force_setup, pushing_plant
+from nanoctl.plants.pushing import PushingParams, detect_events
 from nanoctl.plants.substrate import Substrate
 from nanoctl.sim.noise import UniformNoise
 from nanoctl.sim.pushing_rl_loop import run_pushing_force_loop
@@ -304,13 +302,11 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     ss = np.random.SeedSequence([seed, CASE_NAMES.index(name)])
     rng_d, rng_m = [np.random.default_rng(s) for s in ss.spawn(2)]
     pl = cfg.plant
-    contact = ContactParams(mu_ps=pl.mu_ps, mu_tp=pl.mu_tp, alpha=math.radians(pl.alpha_deg), k_z=pl.k_z,
-                            electrostatic=pl.electrostatic)
-    stage = PiezoStageParams(k_stage=pl.k_stage)
     sub = _substrate(cfg, spec["rough"], rng_s)
-    params = make_pushing_params(stage=stage, contact=contact, gamma=math.radians(sc.gamma_deg),
-                                 roughness=sub.peak_to_peak, nominal_deflection=cfg.control.zeta_d,
-                                 damage_force=pl.damage_force, gap_tolerance=pl.gap_tolerance)
+    params = pushing_plant(sub=sub, gamma=math.radians(sc.gamma_deg), k_stage=pl.k_stage, k_z=pl.k_z, mu_ps=pl.mu_ps,
+                           mu_tp=pl.mu_tp, alpha_deg=pl.alpha_deg, nominal_deflection=cfg.control.zeta_d,
+                           gap_tolerance=pl.gap_tolerance, damage_force=pl.damage_force, electrostatic=pl.electrostatic)
+    stage = params.stage
     T = sc.push_length / sc.speed + sc.hold_s
     n = int(round(T / dt))
     t_all = np.arange(n + 1) * dt
@@ -330,17 +326,10 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     ref = pln["ref"]
     c = cfg.control
     rule = spec["gain_rule"] or c.gain_rule
-    nn_cfg = NNForceConfig(dt=dt, omega=stage.omega, quality=stage.quality, lam=(c.lam,) * 3, kv_ratio=c.kv_ratio,
-                           k_f=(0.0, 0.0, c.k_f), zeta_d=c.zeta_d, learning_rate=c.learning_rate,
-                           n_hidden=c.n_hidden, input_scale=tuple(c.input_scale))
-    state = nn_init(nn_cfg, rng_nn)
-    if rule == "band":
-        # feature power at the start point with the drawn V (band_gains Notes)
-        phi0 = np.tanh(ref[0, :3] / np.array(c.input_scale) @ state.V[:-1] + state.V[-1])
-        F, kv_t = band_gains(omega=stage.omega, lam=c.lam, n_hidden=c.n_hidden, v_scale=1.0, speed=sc.speed,
-                             band=sc.band_m, feature_power=float(phi0 @ phi0))
-        nn_cfg = replace(nn_cfg, learning_rate=F, k_v_explicit=kv_t)
-    elif rule == "fast":
+    nn_cfg, state = nn_force_setup(params, rng_nn, dt=dt, lam=c.lam, kv_ratio=c.kv_ratio, k_f=c.k_f, zeta_d=c.zeta_d,
+                                   learning_rate=c.learning_rate, n_hidden=c.n_hidden, input_scale=c.input_scale,
+                                   band=sc.band_m if rule == "band" else None, speed=sc.speed, start=ref[0, :3])
+    if rule == "fast":
         nn_cfg = replace(nn_cfg, k_v_explicit=tuple(c.fast_pole / w**2 for w in stage.omega))
     F = nn_cfg.learning_rate
     om, q, lam, kv, kf, in_scale = nn_cfg.arrays()

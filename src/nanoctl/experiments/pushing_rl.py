@@ -55,7 +55,6 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -65,14 +64,11 @@ from pydantic import Field
 from nanoctl.config import StrictModel
 from nanoctl.control import adaptive_critic as ac
 from nanoctl.control.gain_check import check_theorem1, input_gain_range
-from nanoctl.control.nn_force import NNForceConfig, band_gains
-from nanoctl.control.nn_force import init as nn_init
+from nanoctl.experiments._pushing_setup import nn_force_setup, pushing_plant
 from nanoctl.experiments.registry import claim
 from nanoctl.nn.approximator import hidden
 from nanoctl.numerics.integrators import rk4_zoh_of
-from nanoctl.physics.contact import ContactParams
-from nanoctl.plants.piezo_stage import PiezoStageParams
-from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params, pushing_dynamics
+from nanoctl.plants.pushing import PushingParams, detect_events, pushing_dynamics
 from nanoctl.plants.substrate import Substrate
 from nanoctl.sim.noise import UniformNoise
 from nanoctl.sim.pushing_rl_loop import run_pushing_nn_loop, run_pushing_rl_loop
@@ -229,13 +225,11 @@ QUICK = {"sim.push_length": 200e-9, "sim.pre_s": 0.05, "sim.settle_s": 0.05, "mo
 def build_plant(cfg: Config) -> tuple[PushingParams, Substrate]:
     """Pushing-plant parameters and the substrate of Sec. VI, paper 4."""
     pl = cfg.plant
-    contact = ContactParams(radius_particle=pl.radius_particle, mu_ps=pl.mu_ps, mu_tp=pl.mu_tp,
-                            alpha=math.radians(pl.alpha_deg), k_z=pl.k_z)
     sub = Substrate.sinusoid_2d(amplitude=cfg.surface.amplitude, kx=cfg.surface.kx, ky=cfg.surface.ky)
     gamma_x = math.radians(90.0 - cfg.sim.direction_from_y_deg)  # Deviation: direction from y -> from x
-    params = make_pushing_params(stage=PiezoStageParams(k_stage=pl.k_stage), contact=contact, gamma=gamma_x,
-                                 roughness=sub.peak_to_peak, nominal_deflection=pl.nominal_deflection,
-                                 gap_tolerance=pl.gap_tolerance)
+    params = pushing_plant(sub=sub, gamma=gamma_x, k_stage=pl.k_stage, k_z=pl.k_z, mu_ps=pl.mu_ps, mu_tp=pl.mu_tp,
+                           alpha_deg=pl.alpha_deg, nominal_deflection=pl.nominal_deflection,
+                           gap_tolerance=pl.gap_tolerance, radius_particle=pl.radius_particle)
     return params, sub
 
 
@@ -371,16 +365,12 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, compiled: bool = True,
         extra = {"acfg": acfg, "Va": st.Va, "Vc": st.Vc, "Wa": Wa, "Wc": Wc, "unit": o.unit, "time_unit": o.time_unit}
     else:
         tr = cfg.traditional
-        ncfg = NNForceConfig(dt=dt, omega=params.stage.omega, quality=params.stage.quality,
-                             lam=(cfg.online.Lambda,) * 3, kv_ratio=tr.kv_ratio, k_f=(0.0, 0.0, tr.k_f),
-                             learning_rate=tr.learning_rate, n_hidden=tr.n_hidden, input_scale=(tr.input_scale,) * 3,
-                             zeta_d=cfg.plant.nominal_deflection)
-        st = nn_init(ncfg, rng["weights"])
-        if tr.gain_rule == "band":  # as the pushing experiment's nn_rough case
-            phi0 = np.tanh(ref["pos"][n_pre] / tr.input_scale @ st.V[:-1] + st.V[-1])
-            F, kvt = band_gains(omega=params.stage.omega, lam=cfg.online.Lambda, n_hidden=tr.n_hidden, v_scale=1.0,
-                                speed=sc.speed, band=tr.band_m, feature_power=float(phi0 @ phi0))
-            ncfg = replace(ncfg, learning_rate=F, k_v_explicit=kvt)
+        # the band rule as the pushing experiment's nn_rough case, at the push start
+        ncfg, st = nn_force_setup(params, rng["weights"], dt=dt, lam=cfg.online.Lambda, kv_ratio=tr.kv_ratio,
+                                  k_f=tr.k_f, zeta_d=cfg.plant.nominal_deflection, learning_rate=tr.learning_rate,
+                                  n_hidden=tr.n_hidden, input_scale=(tr.input_scale,) * 3,
+                                  band=tr.band_m if tr.gain_rule == "band" else None, speed=sc.speed,
+                                  start=ref["pos"][n_pre])
         om, q, lam, kv, kf, ins = ncfg.arrays()
         W = st.W_hat.copy()
         rr = np.hstack([ref["pos"], ref["vel"], ref["acc"]])[:N]
