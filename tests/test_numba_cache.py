@@ -92,3 +92,55 @@ def test_reproduce_prints_the_notice_once_before_the_first_experiment(tmp_path, 
     else:
         assert notes == []
 
+
+
+INLINE_SCRIPT = """
+import hashlib, re, sys
+sys.path.insert(0, sys.argv[1])
+import nanoctl._jit as J
+import inl
+inl.outer(3.0)
+asm = inl.outer.inspect_asm(inl.outer.signatures[0])
+asm = "\\n".join(l for l in asm.splitlines() if not l.lstrip().startswith((".file", ".ident", ".section")))
+print(J._SHARED_INLINE_COPY, hashlib.sha256(asm.encode()).hexdigest(), repr(inl.outer(3.0)))
+"""
+
+INLINE_MODULE = '''
+import numpy as np
+import numba
+
+@numba.njit(inline="always")
+def a(x, v):
+    for i in range(v.shape[0]):
+        v[i] = np.sin(x + i) if i % 2 else np.cos(x * i)
+    return v.sum()
+
+@numba.njit(inline="always")
+def b(x, v):
+    s = a(x, v)
+    if s > 0.0:
+        s += a(2.0 * x, v)
+    return s * x
+
+@numba.njit
+def outer(x):
+    v = np.empty(5)
+    t = 0.0
+    for k in range(7):
+        t += b(x + k, v) - a(x - k, v)
+    return t
+'''
+
+
+def test_shared_memo_inline_copy_gives_the_same_machine_code(tmp_path):
+    """The faster copy of inlined IR (nanoctl._jit._share_scope_in_inline_copies) compiles to the same code."""
+    (tmp_path / "inl.py").write_text(INLINE_MODULE)
+    out = {}
+    for mode in ("shared", "numba"):
+        env = dict(os.environ, NANOCTL_NUMBA_INLINE_COPY=mode, NUMBA_CACHE_DIR=str(tmp_path / mode))
+        res = subprocess.run([sys.executable, "-c", INLINE_SCRIPT, str(tmp_path)], env=env, capture_output=True,
+                             text=True, timeout=300)
+        assert res.returncode == 0, res.stderr
+        out[mode] = res.stdout.split()
+    assert out["shared"][0] == "True" and out["numba"][0] == "False"  # applied, and switched off on request
+    assert out["shared"][1:] == out["numba"][1:]  # same assembly (hash) and the same result

@@ -48,6 +48,72 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 
 __all__ = ["kernel", "pure", "is_kernel", "bind", "cache_is_cold", "first_run_notice"]
 
+
+def _share_scope_in_inline_copies() -> bool:
+    """Make numba's IR inlining (``@kernel(inline=True)``) copy a callee's blocks with one shared memo.
+
+    numba 0.68's ``InlineWorker.inline_ir`` copies the callee IR block by block, each block with its own
+    ``copy.deepcopy`` memo; every block refers to the function's one ``Scope``, which holds every variable,
+    so each block copies the whole scope again: O(blocks x variables) per inlined call, twice per call site.
+    For the loops that inline a dozen kernels (the model-learning critic, the adaptive critic) that copying
+    was over half of their compile time (cProfile of ``mlc_loop``: 39 of 73 s in ``deepcopy``). Here the
+    blocks of one copy share one memo, so the scope is copied once, as one copy of the function (the blocks of
+    the original share that scope too). Only the copy changes: the inlined IR, hence the machine code and every
+    result, is the same (golden test). Applied once at import; ``NANOCTL_NUMBA_INLINE_COPY=numba`` keeps
+    numba's own copy; another numba without this structure is left alone. Returns whether it applied.
+    """
+    import copy
+    import threading
+
+    if os.environ.get("NANOCTL_NUMBA_INLINE_COPY", "").strip().lower() == "numba":
+        return False
+    try:
+        from numba.core import inline_closurecall as icc
+        from numba.core import ir
+        orig = icc.InlineWorker.inline_ir
+    except (ImportError, AttributeError):
+        return False
+    if getattr(orig, "_nanoctl_shared_memo", False):
+        return True
+    if getattr(icc, "copy", None) is not copy:
+        return False
+    local = threading.local()
+
+    class _BlockCopy:
+        """Stands for the module ``copy`` inside ``numba.core.inline_closurecall`` (its one use: copy_ir)."""
+
+        def __getattr__(self, name):
+            return getattr(copy, name)
+
+        @staticmethod
+        def deepcopy(x, memo=None):
+            stack = getattr(local, "stack", None)
+            if memo is None and stack and isinstance(x, ir.Block):
+                memos = stack[-1]
+                entry = memos.get(id(x.scope))
+                if entry is None or entry[0] is not x.scope:  # the scope is held: its id is not reused meanwhile
+                    entry = memos[id(x.scope)] = (x.scope, {})
+                memo = entry[1]
+            return copy.deepcopy(x, memo)
+
+    @functools.wraps(orig)
+    def inline_ir(self, *args, **kwargs):
+        if not hasattr(local, "stack"):
+            local.stack = []
+        local.stack.append({})
+        try:
+            return orig(self, *args, **kwargs)
+        finally:
+            local.stack.pop()
+
+    inline_ir._nanoctl_shared_memo = True  # type: ignore[attr-defined]
+    icc.copy = _BlockCopy()
+    icc.InlineWorker.inline_ir = inline_ir
+    return True
+
+
+_SHARED_INLINE_COPY = _share_scope_in_inline_copies()
+
 #: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run [s]
 #: (docs/architecture.md, "The compiled-code cache"); the notice quotes it.
 COLD_EXTRA_S = 75
