@@ -138,8 +138,8 @@ def test_shared_memo_inline_copy_gives_the_same_machine_code(tmp_path):
     out = {}
     for mode in ("shared", "numba"):
         env = dict(os.environ, NANOCTL_NUMBA_INLINE_COPY=mode, NUMBA_CACHE_DIR=str(tmp_path / mode))
-        res = subprocess.run([sys.executable, "-c", INLINE_SCRIPT, str(tmp_path)], env=env, capture_output=True,
-                             text=True, timeout=300)
+        res = subprocess.run([sys.executable, "-c", INLINE_SCRIPT, str(tmp_path)], env=env, check=False,
+                             capture_output=True, text=True, timeout=300)
         assert res.returncode == 0, res.stderr
         out[mode] = res.stdout.split()
     assert out["shared"][0] == "True" and out["numba"][0] == "False"  # applied, and switched off on request
