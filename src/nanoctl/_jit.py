@@ -115,8 +115,9 @@ def _share_scope_in_inline_copies() -> bool:
 _SHARED_INLINE_COPY = _share_scope_in_inline_copies()
 
 #: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run [s]
-#: (docs/architecture.md, "The compiled-code cache"); the notice quotes it.
-COLD_EXTRA_S = 75
+#: (docs/architecture.md, "The compiled-code cache": 149 - 45 s CPU at 2762b69, 2 shared cores); the notice
+#: quotes it.
+COLD_EXTRA_S = 100
 
 
 def cache_is_cold(folder: str | Path | None = None) -> bool:
