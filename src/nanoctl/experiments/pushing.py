@@ -18,7 +18,7 @@ Gains (paper 3 gives none): ``control.gain_rule = "band"`` designs F and K_v for
 damped adaptation loop (:func:`nanoctl.control.nn_force.band_gains`); the PD uses the same K_v.
 
 The closed loop is the compiled force loop shared with ``pushing_rl``
-(:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`, through :func:`closed_loop_k`): the controller at the sample time
+(:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`, through :func:`closed_loop`): the controller at the sample time
 ``dt`` (zero-order hold), the plant integrated by RK4 with ``substeps`` per sample, the particle
 moved quasi-statically each sample (:mod:`nanoctl.plants.pushing`).
 
@@ -42,13 +42,11 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from nanoctl._jit import kernel
+from nanoctl._jit import pure
 from nanoctl.config import StrictModel
-from nanoctl.control.nn_force import NNForceConfig, band_gains, init as nn_init
 from nanoctl.experiments.registry import claim, describe
-from nanoctl.physics.contact import ContactParams
-from nanoctl.plants.piezo_stage import PiezoStageParams
-from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params
+from nanoctl.experiments._pushing_setup import nn_force_setup, pushing_plant
+from nanoctl.plants.pushing import PushingParams, detect_events
 from nanoctl.plants.substrate import Substrate
 from nanoctl.sim.noise import UniformNoise
 from nanoctl.sim.pushing_rl_loop import run_pushing_force_loop
@@ -138,15 +136,19 @@ QUICK = {"sim.push_length": 300e-9, "sim.hold_s": 0.05, "sim.settle_s": 0.2, "si
 
 
 # ---------------------------------------------------------------- the compiled closed loop
-@kernel
-def closed_loop_k(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zeta0, W0, V, F, zeta_d,
-                  omega, Q, lam, kv, kf, in_scale):
+def closed_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zeta0, W0, V, F, zeta_d,
+                omega, Q, lam, kv, kf, in_scale, *, compiled=True):
     """Run the pushing loop for ``ref.shape[0]`` samples (:func:`nanoctl.sim.pushing_rl_loop.run_pushing_force_loop`).
 
     ``ref`` (n, 9): ``[s_d, s_d', s_d'']`` per sample; ``dist`` (n, 3) disturbance [m];
     ``sc`` (n + 1, 2) true drift at the sample instants [m]. Returns ``(X (n+1, 6), Ppos (n+1, 2),
-    OUT (n+1, 8), TAU (n, 3), FHAT (n, 3), NW (n+1,), W_final)``.
+    OUT (n+1, 8), TAU (n, 3), FHAT (n, 3), NW (n+1,), W_final)``. ``compiled=False`` runs the same loop
+    source uncompiled (the reference the tests compare against).
+
+    A plain function around the compiled force loop (the arrays are allocated here): a compiled wrapper
+    would link and re-optimise the whole force loop once more on a cold cache (seconds) for no run-time gain.
     """
+    loop = run_pushing_force_loop if compiled else pure(run_pushing_force_loop)
     n = ref.shape[0]
     X = np.full((n + 1, 6), np.nan)
     PP = np.full((n + 1, 2), np.nan)
@@ -155,10 +157,10 @@ def closed_loop_k(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, zet
     FHAT = np.zeros((n, 3))
     En = np.zeros((n, 3))
     Norms = np.zeros((n, 2))
-    W = W0.copy()
+    W = np.array(W0, dtype=float, order="C")  # a copy: tuned in place by the loop
     OUT[0, 0] = zeta0
-    run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist, sc, np.inf, zeta0, W, V, F, zeta_d,
-                           omega, Q, lam, kv, kf, in_scale, X, PP, OUT, TAU, En, FHAT, Norms)
+    loop(bool(use_nn), x0, P0, float(d0), p, modes, float(dt), int(substeps), ref, dist, sc, np.inf, float(zeta0),
+         W, V, float(F), float(zeta_d), omega, Q, lam, kv, kf, in_scale, X, PP, OUT, TAU, En, FHAT, Norms)
     NW = np.zeros(n + 1)
     NW[1:] = Norms[:, 0]
     return X, PP, OUT, TAU, FHAT, NW, W
@@ -295,13 +297,11 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     ss = np.random.SeedSequence([seed, CASE_NAMES.index(name)])
     rng_d, rng_m = [np.random.default_rng(s) for s in ss.spawn(2)]
     pl = cfg.plant
-    contact = ContactParams(mu_ps=pl.mu_ps, mu_tp=pl.mu_tp, alpha=math.radians(pl.alpha_deg), k_z=pl.k_z,
-                            electrostatic=pl.electrostatic)
-    stage = PiezoStageParams(k_stage=pl.k_stage)
     sub = _substrate(cfg, spec["rough"], rng_s)
-    params = make_pushing_params(stage=stage, contact=contact, gamma=math.radians(sc.gamma_deg),
-                                 roughness=sub.peak_to_peak, nominal_deflection=cfg.control.zeta_d,
-                                 damage_force=pl.damage_force, gap_tolerance=pl.gap_tolerance)
+    params = pushing_plant(sub=sub, gamma=math.radians(sc.gamma_deg), k_stage=pl.k_stage, k_z=pl.k_z, mu_ps=pl.mu_ps,
+                           mu_tp=pl.mu_tp, alpha_deg=pl.alpha_deg, nominal_deflection=cfg.control.zeta_d,
+                           gap_tolerance=pl.gap_tolerance, damage_force=pl.damage_force, electrostatic=pl.electrostatic)
+    stage = params.stage
     T = sc.push_length / sc.speed + sc.hold_s
     n = int(round(T / dt))
     t_all = np.arange(n + 1) * dt
@@ -321,17 +321,10 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     ref = pln["ref"]
     c = cfg.control
     rule = spec["gain_rule"] or c.gain_rule
-    nn_cfg = NNForceConfig(dt=dt, omega=stage.omega, quality=stage.quality, lam=(c.lam,) * 3, kv_ratio=c.kv_ratio,
-                           k_f=(0.0, 0.0, c.k_f), zeta_d=c.zeta_d, learning_rate=c.learning_rate,
-                           n_hidden=c.n_hidden, input_scale=tuple(c.input_scale))
-    state = nn_init(nn_cfg, rng_nn)
-    if rule == "band":
-        # feature power at the start point with the drawn V (band_gains Notes)
-        phi0 = np.tanh(ref[0, :3] / np.array(c.input_scale) @ state.V[:-1] + state.V[-1])
-        F, kv_t = band_gains(omega=stage.omega, lam=c.lam, n_hidden=c.n_hidden, v_scale=1.0, speed=sc.speed,
-                             band=sc.band_m, feature_power=float(phi0 @ phi0))
-        nn_cfg = replace(nn_cfg, learning_rate=F, k_v_explicit=kv_t)
-    elif rule == "fast":
+    nn_cfg, state = nn_force_setup(params, rng_nn, dt=dt, lam=c.lam, kv_ratio=c.kv_ratio, k_f=c.k_f, zeta_d=c.zeta_d,
+                                   learning_rate=c.learning_rate, n_hidden=c.n_hidden, input_scale=c.input_scale,
+                                   band=sc.band_m if rule == "band" else None, speed=sc.speed, start=ref[0, :3])
+    if rule == "fast":
         nn_cfg = replace(nn_cfg, k_v_explicit=tuple(c.fast_pole / w**2 for w in stage.omega))
     F = nn_cfg.learning_rate
     om, q, lam, kv, kf, in_scale = nn_cfg.arrays()
@@ -348,7 +341,7 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     if n_pre > 0:
         ref_pre = np.zeros((n_pre, 9))
         ref_pre[:, 0:3] = ref[0, 0:3]
-        X0, _, _, _, _, _, W = closed_loop_k(
+        X0, _, _, _, _, _, W = closed_loop(
             use_nn, x_start, np.array([1.0, 1.0]), params.indentation0, pvec, sub.modes, dt, sc.substeps, ref_pre,
             UniformNoise(bound=bound).sample(rng_d, n_pre, 3, dt), np.zeros((n_pre + 1, 2)), 0.0, W, state.V, F,
             c.zeta_d, om, q, lam, kv, np.zeros(3), in_scale)
@@ -358,7 +351,7 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, dt: float | None = None) 
     P0 = c0 * params.direction  # the particle touching the tip at A in the reference image (sample frame)
     touching0 = np.linalg.norm(P0 + s_c[0] - x_start[:2]) <= c0 + params.gap_tolerance
     zeta0 = c.zeta_d if touching0 else 0.0
-    X, PP, OUT, TAU, FHAT, NW, _ = closed_loop_k(
+    X, PP, OUT, TAU, FHAT, NW, _ = closed_loop(
         use_nn, x_start, P0, params.indentation0, pvec, sub.modes, dt, sc.substeps, ref, dist, s_c, zeta0, W,
         state.V, F, c.zeta_d, om, q, lam, kv, kf, in_scale)
     OUT[0, 3] = max(np.linalg.norm(P0 + s_c[0] - x_start[:2]) - c0, 0.0) if not touching0 else 0.0
