@@ -38,28 +38,28 @@ def _by_start(claims, start):
     return c
 
 
+def _pendulum_claim(start, inputs=None, cfg=None, **over):
+    """The pendulum claim starting with ``start``, from ``inputs`` (or ``_inputs(**over)``) and ``cfg``."""
+    rows, ab, abt, gains, obs = inputs if inputs is not None else _inputs(**over)
+    return _by_start(pendulum._claims(cfg or pendulum.Config(), rows, ab, abt, gains, obs, None), start)
+
+
 def test_near_optimal_judges_both_designs_and_follows_the_numbers():
-    cfg = pendulum.Config()
-    rows, ab, abt, gains, obs = _inputs()
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The controller is near optimal")
+    c = _pendulum_claim("The controller is near optimal")
     assert c["holds"] is True and "1.05" in c["ours"] and "1.07" in c["ours"]
     # output feedback over the threshold: the claim fails and says which design
-    rows, ab, abt, gains, obs = _inputs(output_feedback=_row(ratio=1.54))
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The controller is near optimal")
+    c = _pendulum_claim("The controller is near optimal", output_feedback=_row(ratio=1.54))
     assert c["holds"] is False and "Over the threshold: output feedback" in c["explanation"]
     # an unconverged optimum gives no ratio and no verdict
-    rows, ab, abt, gains, obs = _inputs(state_feedback=_row(ratio=None), output_feedback=_row(ratio=None))
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The controller is near optimal")
+    c = _pendulum_claim("The controller is near optimal", state_feedback=_row(ratio=None),
+                        output_feedback=_row(ratio=None))
     assert c["holds"] is None and "n/a" in c["ours"]
 
 
 def test_discounted_cost_claim_is_computed():
-    cfg = pendulum.Config()
-    rows, ab, abt, gains, obs = _inputs()
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The discounted cost (2)")
+    c = _pendulum_claim("The discounted cost (2)")
     assert c["holds"] is False and "52.4 % below" in c["ours"]  # 2.0 / 4.2 - 1 = -0.524
-    rows, ab, abt, gains, obs = _inputs(zero_control=_row(0, 4.0, 6.3))
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The discounted cost (2)")
+    c = _pendulum_claim("The discounted cost (2)", zero_control=_row(0, 4.0, 6.3))
     assert c["holds"] is True and "50 % above" in c["ours"]
 
 
@@ -85,18 +85,16 @@ def test_critic_claims_follow_the_ablation():
     assert _by_start(claims, "In paper 5's scheme the critic improves")["holds"] is False
     ab2 = copy.deepcopy(ab)
     ab2["critic_off"]["cost_total"] = 63.0  # +1.6 %: below the 5 % threshold
-    c = _by_start(pendulum._claims(cfg, rows, ab2, abt, gains, obs, None), "The critic NN improves the control")
+    c = _pendulum_claim("The critic NN improves the control", (rows, ab2, abt, gains, obs), cfg)
     assert c["holds"] is False and "+1.61 %" in c["ours"]
 
 
 def test_observer_claim_uses_the_measured_error():
-    cfg = pendulum.Config()
-    rows, ab, abt, gains, obs = _inputs()
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The NN observer estimates")
+    inputs = _inputs()
+    c = _pendulum_claim("The NN observer estimates", inputs)
     assert c["holds"] is True and "0.05 rad/s" in c["ours"]
-    obs["output_feedback"]["omega_error_relative"] = 0.2
-    c = _by_start(pendulum._claims(cfg, rows, ab, abt, gains, obs, None), "The NN observer estimates")
-    assert c["holds"] is False
+    inputs[4]["output_feedback"]["omega_error_relative"] = 0.2
+    assert _pendulum_claim("The NN observer estimates", inputs)["holds"] is False
 
 
 def _arm_inputs():
