@@ -23,10 +23,14 @@ PLANT_NAMES = ("pendulum", "two_link", "pickup", "afm_pushing")
 _PLANT_OF_EXPERIMENT = {"pendulum": "pendulum", "two_link": "two_link", "pickup": "pickup", "pushing": "afm_pushing",
                         "pushing_rl": "afm_pushing"}
 CONTROLLER_NAMES = (
-    "pendulum:state_feedback", "pendulum:output_feedback", "pendulum:state_feedback_as_printed",
+    "pendulum:state_feedback_tracking", "pendulum:output_feedback_tracking", "pendulum:state_feedback_as_printed",
     "pendulum:output_feedback_as_printed", "pendulum:lqr", "pendulum:zero_control",
-    "two_link:state_feedback", "two_link:output_feedback", "two_link:pd_gravity", "two_link:lqr",
+    "two_link:state_feedback_tracking", "two_link:output_feedback_tracking", "two_link:state_feedback_as_printed",
+    "two_link:output_feedback_as_printed", "two_link:pd_gravity", "two_link:lqr",
 )
+#: the experiments' working designs (model-learning critics) that run in their own compiled loop
+_OWN_LOOP = {"pendulum:state_feedback", "pendulum:output_feedback", "two_link:state_feedback",
+             "two_link:output_feedback"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,6 +99,11 @@ def make_controller(name: str, **settings: Any):
         raise ConfigError(f"make_controller: name must be 'experiment:controller' as `nanoctl list` prints it, "
                           f"got '{name}'; one of {list(CONTROLLER_NAMES)}.")
     exp, ctrl = name.split(":", 1)
+    if name in _OWN_LOOP:
+        raise ConfigError(f"make_controller: '{name}' is the experiment's working design, the model-learning "
+                          f"critic, which runs in its own compiled loop (`nanoctl reproduce {exp}`), not through "
+                          f"nanoctl.simulate; paper 5's adaptive critic closes the loop as '{name}_tracking' "
+                          f"(the previous working variant) or '{exp}:{ctrl}_as_printed'.")
     if name not in CONTROLLER_NAMES:
         if exp in ("pickup", "pushing", "pushing_rl", "drift") or ctrl.startswith("optimum"):
             raise ConfigError(f"make_controller: '{name}' runs only inside its experiment (`nanoctl reproduce "

@@ -219,3 +219,15 @@ def test_pickup_events_are_declared_by_the_plant_and_recorded():
     assert traj.events["contact_time_s"] == pytest.approx(1.0e-4, rel=0.05)
     assert nanoctl.simulate(nanoctl.make_plant("pendulum"), np.zeros((1, 2)), x0=np.zeros(2), n_steps=2,
                             dt=0.1).events == {}
+
+
+def test_working_designs_are_refused_by_name_with_the_way_to_run_them():
+    """The experiments' model-learning critics run in their own loop: make_controller says so, and the
+    `_tracking` name gives paper 5's critic with the settings of the experiment's row of that name."""
+    from nanoctl.control.adaptive_critic import AdaptiveCriticConfig
+
+    for name in ("pendulum:state_feedback", "two_link:output_feedback"):
+        with pytest.raises(nanoctl.ConfigError, match="own compiled loop.*_tracking"):
+            nanoctl.make_controller(name)
+    assert isinstance(nanoctl.make_controller("pendulum:state_feedback_tracking"), AdaptiveCriticConfig)
+    assert isinstance(nanoctl.make_controller("two_link:state_feedback_as_printed"), AdaptiveCriticConfig)

@@ -12,7 +12,7 @@ def test_list_names_experiments_plants_controllers(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "pendulum" in out and "two_link" in out
-    assert "plants (per experiment):" in out and "pendulum:state_feedback" in out and "pendulum:zero_control" in out
+    assert "plants (per experiment):" in out and "pendulum:state_feedback_tracking" in out and "pendulum:zero_control" in out
 
 
 @pytest.mark.parametrize(

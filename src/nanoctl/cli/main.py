@@ -32,6 +32,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
+    from nanoctl._catalog import CONTROLLER_NAMES, PLANT_NAMES
     from nanoctl.experiments.registry import available, load
 
     mods = [(name, load(name)) for name in available()]
@@ -43,6 +44,9 @@ def _cmd_list(args: argparse.Namespace) -> int:
         for name, mod in mods:
             for k, v in getattr(mod, what, {}).items():
                 print(f"  {name + ':' + k:<36} {v}")
+    print("for your own loops (nanoctl.simulate):")
+    print(f"  nanoctl.make_plant: {', '.join(PLANT_NAMES)}")
+    print(f"  nanoctl.make_controller: {', '.join(CONTROLLER_NAMES)}")
     print("settings: `nanoctl config NAME` prints every key of an experiment with its default, unit and meaning;")
     print("          change them with `--set KEY=VALUE` or `--config FILE` (see `nanoctl reproduce --help`).")
     return 0
