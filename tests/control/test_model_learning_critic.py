@@ -80,13 +80,14 @@ def test_same_seed_same_run_and_compiled_equals_pure():
 
     W = np.zeros((3, 2))
     W[2] = [0.5 * 0.05**2 * 0.5, 0.05 * 0.5]
-    thn, omn = mlc.critic_grid(cfg)
+    G = mlc.critic_tables(cfg)
     outs = []
     for loop in (mlc.mlc_loop, pure(mlc.mlc_loop)):
-        arrs = [W.copy(), np.eye(3) * cfg.rls_p0, np.zeros((8, 5)), thn, omn, np.zeros((13, 2)), np.zeros(12),
+        arrs = [W.copy(), np.eye(3) * cfg.rls_p0, np.zeros((8, 5)), np.zeros((13, 2)), np.zeros(12),
                 np.zeros((12, 2)), np.zeros(12), np.zeros(12)]
         d = np.random.default_rng(0).uniform(-0.02, 0.02, 12)
-        loop(pendulum_dynamics, in_place_form(pendulum_dynamics), P, X0.copy(), 2, d, cfg.hyper(), False, *arrs)
+        loop(pendulum_dynamics, in_place_form(pendulum_dynamics), P, X0.copy(), 2, d, cfg.hyper(), False,
+             *arrs[:3], G, *arrs[3:])
         outs.append(arrs)
     for x, y in zip(*outs):
         np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)

@@ -63,7 +63,7 @@ from numpy.typing import NDArray
 from nanoctl._jit import kernel
 from nanoctl.sim.integrators import rk4_step_into
 
-__all__ = ["ModelLearningCriticConfig", "critic_grid", "mlc_loop", "run_trial", "N_FEATURES"]
+__all__ = ["ModelLearningCriticConfig", "critic_grid", "critic_tables", "mlc_loop", "run_trial", "N_FEATURES"]
 
 N_FEATURES = 3  # length of phi(x, u)
 
@@ -156,31 +156,35 @@ def _predict_affine(W, dt, th, om, phi, ab):
     ab[3] = W[2, 1]
 
 
+def critic_tables(cfg: ModelLearningCriticConfig) -> tuple[NDArray[np.float64], ...]:
+    """The grid and what the sweeps precompute once from it: ``(thn, thw, omn, omw, sth, cth)``.
+
+    ``thn``, ``omn`` are :func:`critic_grid`; ``thw`` (n_theta,) and ``omw`` (n_omega - 1,) the inverse cell
+    widths (the last angle cell closes at pi, periodic); ``sth``, ``cth`` (n_theta,) the sine and cosine of the
+    node angles (the features of f at the nodes, Eq. (1), paper 5, do not change with the model).
+    """
+    thn, omn = critic_grid(cfg)
+    return (thn, 1.0 / np.diff(np.append(thn, np.pi)), omn, 1.0 / np.diff(omn), np.sin(thn), np.cos(thn))
+
+
 @kernel(inline=True)
-def _cell(nodes, x, n_s, periodic, upper):
-    """Cell ``j`` and fraction ``t`` of ``x`` among the nodes ``c sign(s)|s|^2`` (s uniform; analytic inverse)."""
-    n = nodes.shape[0]
-    c = upper
-    sx = np.sqrt(abs(x) / c)
+def _cell(nodes, invw, x, n_s, j_max, inv_upper):
+    """Cell ``j`` and fraction ``t`` of ``x`` among the nodes ``c sign(s)|s|^2`` (s uniform; analytic inverse).
+
+    ``invw`` are the inverse cell widths and ``inv_upper`` is 1/c (multiplications instead of divisions).
+    """
+    sx = np.sqrt(abs(x) * inv_upper)
     if x < 0.0:
         sx = -sx
-    if periodic:
-        j = int((sx + 1.0) * 0.5 * n_s)
-        if j > n - 1:
-            j = n - 1
-        right = nodes[j + 1] if j + 1 < n else upper
-    else:
-        j = int((sx + 1.0) * 0.5 * n_s)
-        if j > n - 2:
-            j = n - 2
-        right = nodes[j + 1]
+    j = int((sx + 1.0) * 0.5 * n_s)
+    if j > j_max:
+        j = j_max
     if j < 0:
         j = 0
     # the node formula is monotone, but rounding may put x a hair outside cell j
     if x < nodes[j] and j > 0:
         j -= 1
-        right = nodes[j + 1]
-    t = (x - nodes[j]) / (right - nodes[j])
+    t = (x - nodes[j]) * invw[j]
     if t < 0.0:
         t = 0.0
     if t > 1.0:
@@ -189,7 +193,7 @@ def _cell(nodes, x, n_s, periodic, upper):
 
 
 @kernel(inline=True)
-def _locate(thn, omn, th, om):
+def _locate(thn, thw, omn, omw, th, om):
     """Grid cell and fractions ``(i, t_i, j, t_j)`` of the point (th, om): theta wrapped, omega clamped."""
     nth = thn.shape[0]
     nom = omn.shape[0]
@@ -202,74 +206,80 @@ def _locate(thn, omn, th, om):
         om = -w_max
     if om > w_max:
         om = w_max
-    i, ti = _cell(thn, th, float(nth), True, np.pi)
-    j, tj = _cell(omn, om, float(nom - 1), False, w_max)
+    i, ti = _cell(thn, thw, th, float(nth), nth - 1, 1.0 / np.pi)
+    j, tj = _cell(omn, omw, om, float(nom - 1), nom - 2, 1.0 / w_max)
     return i, ti, j, tj
 
 
 @kernel(inline=True)
-def _value(V, thn, omn, th, om):
-    """Critic ``V(x) = W_c^T phi_c(x)``: bilinear hat functions on the grid (theta periodic, omega clamped)."""
-    nth = thn.shape[0]
-    i, ti, j, tj = _locate(thn, omn, th, om)
-    i1 = i + 1 if i + 1 < nth else 0
+def _interp(V, i, ti, j, tj):
+    """Bilinear interpolation of the node values V in cell (i, j) at fractions (ti, tj); theta periodic."""
+    i1 = i + 1 if i + 1 < V.shape[0] else 0
     return ((1.0 - ti) * ((1.0 - tj) * V[i, j] + tj * V[i, j + 1])
             + ti * ((1.0 - tj) * V[i1, j] + tj * V[i1, j + 1]))
 
 
 @kernel(inline=True)
-def _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic):
-    """``R u^2 + gamma V(a + b u)`` (or ``R u^2 + Q wrap(a_theta + b_theta u)^2`` with the critic off)."""
-    th1 = ab[0] + ab[2] * u
-    om1 = ab[1] + ab[3] * u
-    if use_critic:
-        return R * u * u + gamma * _value(V, thn, omn, th1, om1)
-    w = _wrap(th1)
-    return R * u * u + Q * w * w
+def _value(V, G, th, om):
+    """Critic ``V(x) = W_c^T phi_c(x)``: bilinear hat functions on the grid ``G`` (theta periodic, omega clamped)."""
+    i, ti, j, tj = _locate(G[0], G[1], G[2], G[3], th, om)
+    return _interp(V, i, ti, j, tj)
 
 
 @kernel(inline=True)
-def _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u, use_critic):
-    """``argmin_{|u| <= u_max} R u^2 + gamma V(a + b u)`` (or ``+ Q wrap(a_theta + b_theta u)^2``); returns (u, cost)."""
+def _best_action(V, G, ab, u_max, R, Q, gamma, n_u, use_critic):
+    """``argmin_{|u| <= u_max} R u^2 + gamma V(a + b u)`` (or ``+ Q wrap(a_theta + b_theta u)^2``).
+
+    On ``n_u`` evenly spaced candidates, refined by the vertex of the parabola through the best one and its two
+    neighbours (accepted when cheaper). Returns ``(u, cost, i, t_i, j, t_j)``: the action, its cost and the grid
+    cell of its next state ``a + b u`` (critic on; zeros with the critic off).
+    """
+    thn, thw, omn, omw = G[0], G[1], G[2], G[3]
     best = np.inf
     ib = 0
     du = 2.0 * u_max / (n_u - 1)
     c_lo = 0.0
     c_hi = 0.0
+    c_prev = np.inf
+    ci, cti, cj, ctj = 0, 0.0, 0, 0.0
     for q in range(n_u):
         u = -u_max + q * du
-        c = _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic)
+        th1 = ab[0] + ab[2] * u
+        om1 = ab[1] + ab[3] * u
+        if use_critic:
+            i, ti, j, tj = _locate(thn, thw, omn, omw, th1, om1)
+            c = R * u * u + gamma * _interp(V, i, ti, j, tj)
+        else:
+            i, ti, j, tj = 0, 0.0, 0, 0.0
+            w = _wrap(th1)
+            c = R * u * u + Q * w * w
+        if q == ib + 1:
+            c_hi = c  # the right neighbour of the best so far (kept if the best does not move)
         if c < best:
             best = c
             ib = q
-    # parabola through the best candidate and its neighbours
+            c_lo = c_prev
+            ci, cti, cj, ctj = i, ti, j, tj
+        c_prev = c
+    # parabola through the best candidate and its neighbours (their costs from the loop above)
     if 0 < ib < n_u - 1:
-        for side in range(2):
-            u = -u_max + (ib - 1 + 2 * side) * du
-            c = _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic)
-            if side == 0:
-                c_lo = c
-            else:
-                c_hi = c
         curv = c_lo - 2.0 * best + c_hi
         u_b = -u_max + ib * du
         if curv > 1e-12:
             u = u_b + 0.5 * du * (c_lo - c_hi) / curv
-            c = _candidate_cost(V, thn, omn, ab, u, R, Q, gamma, use_critic)
+            th1 = ab[0] + ab[2] * u
+            om1 = ab[1] + ab[3] * u
+            if use_critic:
+                i, ti, j, tj = _locate(thn, thw, omn, omw, th1, om1)
+                c = R * u * u + gamma * _interp(V, i, ti, j, tj)
+            else:
+                i, ti, j, tj = 0, 0.0, 0, 0.0
+                w = _wrap(th1)
+                c = R * u * u + Q * w * w
             if c < best:
-                return u, c
-        return u_b, best
-    return -u_max + ib * du, best
-
-
-@kernel(inline=True)
-def _cell_of(thn, omn, th, om, ix, tw, i, j):
-    """Store the grid cell and fractions of the point (th, om) for node (i, j) (see :func:`_value`)."""
-    a, ta, b, tb = _locate(thn, omn, th, om)
-    ix[i, j, 0] = a
-    ix[i, j, 1] = b
-    tw[i, j, 0] = ta
-    tw[i, j, 1] = tb
+                return u, c, i, ti, j, tj
+        return u_b, best, ci, cti, cj, ctj
+    return -u_max + ib * du, best, ci, cti, cj, ctj
 
 
 @kernel(inline=True)
@@ -288,22 +298,35 @@ def _evaluate(V, C, ix, tw, gamma):
 
 
 @kernel(inline=True)
-def _sweep(V, C, ix, tw, thn, omn, W, dt, u_max, Q, R, gamma, n_u, phi, ab):
+def _sweep(V, C, ix, tw, G, W, dt, u_max, Q, R, gamma, n_u, ab):
     """One Gauss-Seidel Bellman sweep of the critic through the learned model; returns span(V_new - V_old).
 
     Stores, per node, the stage cost ``C`` of the greedy action and the grid cell of its next state
     (``ix``, ``tw``) for the policy-evaluation sweeps that follow.
     """
+    thn, thw, omn, omw, sth, cth = G
     dmax = -np.inf
     dmin = np.inf
+    b0 = W[2, 0]
+    b1 = W[2, 1]
+    ab[2] = b0
+    ab[3] = b1
     for i in range(thn.shape[0]):
         th = thn[i]
+        f0 = th + W[0, 0] * sth[i]  # the learned map at the node, Eq. (1), paper 5 (features precomputed)
+        f1 = W[0, 1] * sth[i]
+        g0 = dt + W[1, 0] * cth[i]
+        g1 = 1.0 + W[1, 1] * cth[i]
         for j in range(omn.shape[0]):
             om = omn[j]
-            _predict_affine(W, dt, th, om, phi, ab)
-            u, c = _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u, True)
+            ab[0] = f0 + g0 * om
+            ab[1] = f1 + g1 * om
+            u, c, a, ta, b, tb = _best_action(V, G, ab, u_max, R, Q, gamma, n_u, True)
             C[i, j] = Q * th * th + R * u * u
-            _cell_of(thn, omn, ab[0] + ab[2] * u, ab[1] + ab[3] * u, ix, tw, i, j)
+            ix[i, j, 0] = a
+            ix[i, j, 1] = b
+            tw[i, j, 0] = ta
+            tw[i, j, 1] = tb
             new = Q * th * th + c  # Bellman equation of (2)-(3), paper 5, at the node
             d = new - V[i, j]
             V[i, j] = new
@@ -340,13 +363,14 @@ def _rls(W, P, phi, y0, y1, lam, Pphi):
 
 
 @kernel
-def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, thn, omn, X, U, Xhat,
+def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, G, X, U, Xhat,
              Sweeps, ModelErr):
     """Closed loop of the model-learning critic on the plant ``dyn`` (state [theta, omega]), in place.
 
     ``dist`` (N,) is added to omega after each sample (the d(k) of Eq. (1), paper 5). Writes X (N+1, 2),
     U (N,), Xhat (N, 2) (the estimate the controller used), Sweeps (N,) (Bellman sweeps done) and ModelErr (N,)
-    (|one-step prediction error of omega|); W, P, V hold the final model and critic. Returns the steps done.
+    (|one-step prediction error of omega|); W, P, V hold the final model and critic. ``G`` is the grid of
+    :func:`critic_tables`. Returns the steps done.
     """
     dt, u_max, Q, R, gamma = hp[0], hp[1], hp[2], hp[3], hp[4]
     n_u_sweep, n_u_act, max_sweeps = int(hp[5]), int(hp[6]), int(hp[7])
@@ -406,7 +430,7 @@ def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, thn, om
         if critic_on and (not settled or moved > model_tol):
             settled = False
             for _ in range(boost_sweeps if k < boost_steps else max_sweeps):
-                span = _sweep(V, C, ix, tw, thn, omn, W, dt, u_max, Q, R, gamma, n_u_sweep, phi, ab)
+                span = _sweep(V, C, ix, tw, G, W, dt, u_max, Q, R, gamma, n_u_sweep, ab)
                 ns += 1
                 if span < tol:
                     settled = True
@@ -418,7 +442,7 @@ def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, thn, om
                     _evaluate(V, C, ix, tw, gamma)
         Sweeps[k] = ns
         _predict_affine(W, dt, th_h, om_h, phi, ab)
-        u, _c = _best_action(V, thn, omn, ab, u_max, R, Q, gamma, n_u_act, critic_on)
+        u = _best_action(V, G, ab, u_max, R, Q, gamma, n_u_act, critic_on)[0]
         if u > u_max:
             u = u_max
         if u < -u_max:
@@ -456,7 +480,7 @@ def run_trial(dyn, p: NDArray[np.float64], cfg: ModelLearningCriticConfig, *, x0
     if model0 is not None:  # diagnostics only: start from given model weights (3, 2)
         W[:] = model0
     P = np.eye(N_FEATURES) * cfg.rls_p0
-    thn, omn = critic_grid(cfg)
+    G = critic_tables(cfg)
     V = np.zeros((cfg.n_theta, cfg.n_omega))
     X = np.zeros((n_steps + 1, 2))
     U = np.zeros(n_steps)
@@ -465,6 +489,6 @@ def run_trial(dyn, p: NDArray[np.float64], cfg: ModelLearningCriticConfig, *, x0
     merr = np.zeros(n_steps)
     d = np.ascontiguousarray(np.asarray(dist, float).reshape(n_steps))
     n = int(mlc_loop(dyn, in_place_form(dyn), np.asarray(p, float), np.asarray(x0, float), int(substeps), d,
-                     cfg.hyper(), bool(output_feedback), W, P, V, thn, omn, X, U, Xhat, sweeps, merr))
+                     cfg.hyper(), bool(output_feedback), W, P, V, G, X, U, Xhat, sweeps, merr))
     return {"t": np.arange(n + 1) * cfg.dt, "X": X[:n + 1], "U": U[:n].reshape(-1, 1), "Xhat": Xhat[:n],
             "sweeps": sweeps[:n], "model_error": merr[:n], "W": W, "V": V, "n_done": n, "diverged": n < n_steps}
