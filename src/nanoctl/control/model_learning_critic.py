@@ -86,8 +86,8 @@ class ModelLearningCriticConfig:
     boost_sweeps: int = 4  # Bellman sweeps per sample at most during the first boost_steps samples
     boost_steps: int = 0
     eval_sweeps: int = 8  # policy-evaluation sweeps after each Bellman sweep (modified policy iteration)
-    model_tol: float = 3e-3  # a settled critic is swept again once a model weight moved by this (relative)
-    sweep_tol: float = 3e-2  # stop sweeping when span(V_new - V_old) < sweep_tol
+    model_tol: float = 3e-2  # a settled critic is swept again once a model weight moved by this (relative)
+    sweep_tol: float = 0.1  # stop sweeping when span(V_new - V_old) < sweep_tol
     input_gain_guess: float = 0.5  # [rad/s^2 per N m], prior of g (true 3/(4 m l^2) = 1)
     rls_p0: float = 100.0  # initial RLS covariance (identity times this)
     forgetting: float = 1.0  # RLS forgetting factor (1: none)

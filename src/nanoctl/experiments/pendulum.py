@@ -73,12 +73,12 @@ class ModelLearningSettings(StrictModel):
     n_theta: int = Field(60, ge=4, le=1000)  # [-], critic grid nodes over the wrapped angle [-pi, pi)
     n_omega: int = Field(41, ge=3, le=1000)  # [-], critic grid nodes over [-omega_max, omega_max]
     omega_max: float = Field(8.0, gt=0)  # [rad/s], half-width of the critic grid in omega
-    n_u_sweep: int = Field(7, ge=3, le=1001)  # [-], action candidates per grid node in a Bellman sweep
-    n_u_act: int = Field(41, ge=3, le=10001)  # [-], action candidates of the applied action
+    n_u_sweep: int = Field(7, ge=3, le=1001)  # [-], action candidates per grid node in a Bellman sweep (at torque_bound; same spacing for wider bounds)
+    n_u_act: int = Field(41, ge=3, le=10001)  # [-], action candidates of the applied action (at torque_bound; same spacing for wider bounds)
     max_sweeps: int = Field(4, ge=0, le=10000)  # [-], Bellman sweeps per sample at most
     eval_sweeps: int = Field(8, ge=0, le=10000)  # [-], policy-evaluation sweeps after each Bellman sweep
-    sweep_tol: float = Field(3e-2, gt=0)  # [-], stop sweeping when span(V_new - V_old) is below this
-    model_tol: float = Field(3e-3, ge=0)  # [-], a settled critic is swept again once a model weight moved by this (relative)
+    sweep_tol: float = Field(0.1, gt=0)  # [-], stop sweeping when span(V_new - V_old) is below this
+    model_tol: float = Field(3e-2, ge=0)  # [-], a settled critic is swept again once a model weight moved by this (relative)
     input_gain_guess: float = Field(0.5, gt=0)  # [rad/s^2 per N m], true 3/(4 m l^2) = 1
     rls_p0: float = Field(100.0, gt=0)  # [-], initial RLS covariance (identity times this)
     observer_gain: float = Field(0.6, gt=0, le=2)  # [-], L of the output-feedback velocity correction
@@ -222,10 +222,16 @@ def optimum(cfg: Config, *, extra_guesses: list[np.ndarray] = ()) -> Any:
 def model_learning_config(cfg: Config, torque_bound: float) -> mlc.ModelLearningCriticConfig:
     """The controller's configuration: what it knows is T, the bound (or the search range) and Q, R."""
     s = cfg.model_learning
+    u_max = torque_bound if torque_bound > 0 else s.search_range
+    # The candidates keep the spacing they have at the configured bound when the range is wider (the torque
+    # sweep, no bound): 7 candidates over +-20 N m (6.7 N m apart) left the critic oscillating between
+    # neighbouring greedy actions, never settling (4 sweeps every sample); 25 (1.7 N m apart) settle.
+    ref = cfg.torque_bound if cfg.torque_bound > 0 else s.search_range
+    n_u_sweep, n_u_act = (max(n, 1 + math.ceil((n - 1) * u_max / ref - 1e-9)) for n in (s.n_u_sweep, s.n_u_act))
     return mlc.ModelLearningCriticConfig(
-        dt=cfg.dt, u_max=torque_bound if torque_bound > 0 else s.search_range, Q=cfg.state_feedback.Q,
+        dt=cfg.dt, u_max=u_max, Q=cfg.state_feedback.Q,
         R=cfg.state_feedback.R, gamma=s.gamma, n_theta=s.n_theta, n_omega=s.n_omega, omega_max=s.omega_max,
-        n_u_sweep=s.n_u_sweep, n_u_act=s.n_u_act, max_sweeps=s.max_sweeps, eval_sweeps=s.eval_sweeps,
+        n_u_sweep=n_u_sweep, n_u_act=n_u_act, max_sweeps=s.max_sweeps, eval_sweeps=s.eval_sweeps,
         sweep_tol=s.sweep_tol, model_tol=s.model_tol, input_gain_guess=s.input_gain_guess, rls_p0=s.rls_p0,
         observer_gain=s.observer_gain, critic_on=s.critic_on)
 
@@ -415,7 +421,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
 
     names = ["state_feedback", "output_feedback", "state_feedback_tracking", "output_feedback_tracking",
              "state_feedback_as_printed", "output_feedback_as_printed", "lqr", "zero_control"]
-    rows, kept, walls = {}, {}, {}
+    rows, kept, walls, mets = {}, {}, {}, {}
     for name in names:
         t0 = time.perf_counter()
         met, kp = _run_controller(name, cfg, trials=cfg.trials, seed=seed, torque_bound=cfg.torque_bound,
@@ -423,6 +429,17 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
         walls[name] = time.perf_counter() - t0
         rows[name] = _row(name, met)
         kept[name] = kp[0]
+        mets[name] = met
+
+    def same_trials(name: str, c: Config, torque_bound: float, trials: int) -> list[dict] | None:
+        """The main rows' first ``trials`` trials when a sweep or ablation row would rerun exactly them.
+
+        Trial i's generators depend on (seed, i) only (``map_trials``), so the first ``trials`` trials of a
+        main row *are* that row's trials at the same seed, configuration and bound: not run twice.
+        """
+        if name in mets and c == cfg and torque_bound == cfg.torque_bound and trials <= cfg.trials:
+            return mets[name][:trials]
+        return None
     # The known-model optimum of exactly the cost charged (wrapped angle, noise-free), from several starts.
     p = PendulumParams(m=cfg.m, l=cfg.l)
     n = int(round(cfg.duration_s / cfg.dt))
@@ -470,7 +487,9 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
             if name == "state_feedback_as_printed":
                 c = validate(Config, {**cfg.model_dump(mode="json"),
                                       "state_feedback_as_printed": {**cfg.state_feedback_as_printed.model_dump(), "bounded": True}})
-            met, _ = _run_controller(name, c, trials=cfg.sweep_trials, seed=seed + 1, torque_bound=b, keep=0)
+            met = same_trials(name, c, b, cfg.sweep_trials)
+            if met is None:
+                met, _ = _run_controller(name, c, trials=cfg.sweep_trials, seed=seed, torque_bound=b, keep=0)
             sweep[b][name] = int(sum(m["success"] for m in met))
     def ablate(controller: str, section: str, changes) -> dict[str, dict[str, Any]]:
         """Each change of the settings ``section`` in turn, for ``controller`` (the same seeds for every row)."""
@@ -478,8 +497,10 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
         for label, change in changes:
             c = validate(Config, {**cfg.model_dump(mode="json"),
                                   section: {**getattr(cfg, section).model_dump(), **change}})
-            met, _ = _run_controller(controller, c, trials=cfg.sweep_trials, seed=seed + 2,
-                                     torque_bound=cfg.torque_bound, keep=0)
+            met = same_trials(controller, c, cfg.torque_bound, cfg.sweep_trials)
+            if met is None:
+                met, _ = _run_controller(controller, c, trials=cfg.sweep_trials, seed=seed,
+                                         torque_bound=cfg.torque_bound, keep=0)
             row = _row(controller, met)
             rows[label] = {"change": change, "successes": row["successes"], "diverged": row["diverged"],
                            "cost_total": row["cost_total"]}
