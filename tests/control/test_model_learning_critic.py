@@ -105,3 +105,36 @@ def test_grid_nodes_dense_at_the_upright():
 def test_config_rejects_bad_values(bad, match):
     with pytest.raises(ValueError, match=match):
         mlc.ModelLearningCriticConfig(**bad)
+
+
+def test_critic_keeps_the_mirror_symmetry_of_the_odd_model(sf_run):
+    # node (i, j) mirrors to ((n_theta - i) mod n_theta, n_omega - 1 - j): theta -> -theta, omega -> -omega
+    V = sf_run["V"]
+    assert np.abs(V).max() > 10.0  # a trained critic, not the zero start
+    np.testing.assert_array_equal(V, np.roll(V[::-1, ::-1], 1, axis=0))
+
+
+def test_half_grid_sweeps_reach_the_bellman_equation_at_every_node():
+    """Sweeps over half the grid (mirror copies) converge to V = min_u Q theta^2 + R u^2 + V(x') at ALL nodes."""
+    cfg = mlc.ModelLearningCriticConfig(n_theta=20, n_omega=15)
+    G = mlc.critic_tables(cfg)
+    W = _true_map_fit()
+    V, C = np.zeros((20, 15)), np.zeros((20, 15))
+    ix, tw, ab = np.zeros((20, 15, 2), dtype=np.int64), np.zeros((20, 15, 2)), np.empty(4)
+    for _ in range(400):
+        span = mlc._sweep(V, C, ix, tw, G, W, cfg.dt, cfg.u_max, cfg.Q, cfg.R, 1.0, cfg.n_u_sweep, ab)
+        for _e in range(8):
+            mlc._evaluate(V, C, ix, tw, 1.0)
+        if span < 1e-9:
+            break
+    assert span < 1e-9
+    thn, omn = G[0], G[2]
+    res = np.zeros_like(V)
+    for i, th in enumerate(thn):  # the Bellman equation checked node by node over the full grid
+        for j, om in enumerate(omn):
+            a = np.array([th + cfg.dt * om + W[0, 0] * np.sin(th) + W[1, 0] * om * np.cos(th),
+                          om + W[0, 1] * np.sin(th) + W[1, 1] * om * np.cos(th), W[2, 0], W[2, 1]])
+            c = mlc._best_action(V, G, a, cfg.u_max, cfg.R, cfg.Q, 1.0, cfg.n_u_sweep, True)[1]
+            res[i, j] = V[i, j] - (cfg.Q * th**2 + c)
+    # the value ranges over tens (swing-up costs); the residual is rounding: same minimiser either side
+    assert V.max() > 10.0 and np.abs(res).max() < 1e-8

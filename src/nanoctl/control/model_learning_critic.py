@@ -283,18 +283,36 @@ def _best_action(V, G, ab, u_max, R, Q, gamma, n_u, use_critic):
 
 
 @kernel(inline=True)
+def _half_columns(i, nth, nom):
+    """Nodes of angle column ``i`` that a sweep over half the grid visits (see :func:`_sweep`).
+
+    The columns theta = -pi and theta = 0 are their own mirror image: half of their nodes (rounded up).
+    """
+    if i == 0 or 2 * i == nth:
+        return (nom + 1) // 2
+    return nom
+
+
+@kernel(inline=True)
 def _evaluate(V, C, ix, tw, gamma):
-    """One Gauss-Seidel sweep of policy evaluation, ``V <- c(x, pi(x)) + gamma V(x')``, on stored cells of x'."""
+    """One Gauss-Seidel sweep of policy evaluation, ``V <- c(x, pi(x)) + gamma V(x')``, on stored cells of x'.
+
+    Over half the grid, each value copied to the mirror node (see :func:`_sweep`).
+    """
     nth = V.shape[0]
-    for i in range(nth):
-        for j in range(V.shape[1]):
+    nom = V.shape[1]
+    for i in range(nth // 2 + 1):
+        mi = (nth - i) % nth
+        for j in range(_half_columns(i, nth, nom)):
             a = ix[i, j, 0]
             b = ix[i, j, 1]
             ta = tw[i, j, 0]
             tb = tw[i, j, 1]
             a1 = a + 1 if a + 1 < nth else 0
-            V[i, j] = C[i, j] + gamma * ((1.0 - ta) * ((1.0 - tb) * V[a, b] + tb * V[a, b + 1])
-                                         + ta * ((1.0 - tb) * V[a1, b] + tb * V[a1, b + 1]))
+            v = C[i, j] + gamma * ((1.0 - ta) * ((1.0 - tb) * V[a, b] + tb * V[a, b + 1])
+                                   + ta * ((1.0 - tb) * V[a1, b] + tb * V[a1, b + 1]))
+            V[i, j] = v
+            V[mi, nom - 1 - j] = v
 
 
 @kernel(inline=True)
@@ -303,21 +321,30 @@ def _sweep(V, C, ix, tw, G, W, dt, u_max, Q, R, gamma, n_u, ab):
 
     Stores, per node, the stage cost ``C`` of the greedy action and the grid cell of its next state
     (``ix``, ``tw``) for the policy-evaluation sweeps that follow.
+
+    Over half the grid: the features ``[sin theta, omega cos theta, u]`` are odd, so the learned map is odd,
+    ``f(-x) + g(-x)(-u) = -(f(x) + g(x) u)``, whatever its weights, and the cost ``Q theta^2 + R u^2`` is even;
+    the grid is symmetric (node ``(i, j)`` mirrors to ``((n_theta - i) mod n_theta, n_omega - 1 - j)``) and so
+    are the action candidates. The Bellman operator therefore maps a critic with ``V(-x) = V(x)`` to one, the
+    zero start has it, and each node's new value is also its mirror node's (half the look-ups of a full sweep).
     """
     thn, thw, omn, omw, sth, cth = G
+    nth = thn.shape[0]
+    nom = omn.shape[0]
     dmax = -np.inf
     dmin = np.inf
     b0 = W[2, 0]
     b1 = W[2, 1]
     ab[2] = b0
     ab[3] = b1
-    for i in range(thn.shape[0]):
+    for i in range(nth // 2 + 1):
+        mi = (nth - i) % nth
         th = thn[i]
         f0 = th + W[0, 0] * sth[i]  # the learned map at the node, Eq. (1), paper 5 (features precomputed)
         f1 = W[0, 1] * sth[i]
         g0 = dt + W[1, 0] * cth[i]
         g1 = 1.0 + W[1, 1] * cth[i]
-        for j in range(omn.shape[0]):
+        for j in range(_half_columns(i, nth, nom)):
             om = omn[j]
             ab[0] = f0 + g0 * om
             ab[1] = f1 + g1 * om
@@ -330,6 +357,7 @@ def _sweep(V, C, ix, tw, G, W, dt, u_max, Q, R, gamma, n_u, ab):
             new = Q * th * th + c  # Bellman equation of (2)-(3), paper 5, at the node
             d = new - V[i, j]
             V[i, j] = new
+            V[mi, nom - 1 - j] = new
             if d > dmax:
                 dmax = d
             if d < dmin:
