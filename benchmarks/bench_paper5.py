@@ -67,3 +67,22 @@ def test_model_learning_critic_trial(benchmark, n_steps, output_feedback):
     res = benchmark.pedantic(_mlc_trial, args=(n_steps, output_feedback), rounds=3, iterations=1)
     benchmark.extra_info["steps"] = n_steps
     assert res["n_done"] == n_steps
+
+
+@pytest.mark.benchmark(group="pendulum-model-learning-critic")
+def test_model_learning_critic_bellman_sweep(benchmark):
+    """One Bellman sweep (greedy action at every node: 7 candidates + parabola) of the 60 x 41 critic."""
+    from nanoctl.control import model_learning_critic as mlc
+
+    cfg = mlc.ModelLearningCriticConfig()
+    G = mlc.critic_tables(cfg)
+    W = np.array([[0.5 * 0.05**2 * 4.9, 0.05 * 4.9], [0.0, 0.0], [0.5 * 0.05**2, 0.05]])  # near the true map
+    V, C = np.zeros((cfg.n_theta, cfg.n_omega)), np.zeros((cfg.n_theta, cfg.n_omega))
+    ix, tw, ab = np.zeros(V.shape + (2,), dtype=np.int64), np.zeros(V.shape + (2,)), np.empty(4)
+    args = (V, C, ix, tw, G, W, cfg.dt, cfg.u_max, cfg.Q, cfg.R, 1.0, cfg.n_u_sweep, ab)
+    for _ in range(30):  # a trained critic, as in a trial
+        mlc._sweep(*args)
+        for _e in range(cfg.eval_sweeps):
+            mlc._evaluate(V, C, ix, tw, 1.0)
+    benchmark(mlc._sweep, *args)
+    assert V.max() > 10.0
