@@ -28,7 +28,11 @@ dynamic programming for feedback control", IEEE CAS Magazine 9(3)):
    iteration): at every node ``V <- Q wrap(theta)^2 + min_{|u| <= u_max}
    [R u^2 + gamma V(f(x) + g(x) u)]`` (the Bellman equation of the cost
    (2)-(3), paper 5), a few sweeps per sample until the span of the change is
-   below a tolerance, warm-started from the previous sample's critic.
+   below a tolerance, warm-started from the previous sample's critic, and
+   again only once the model has moved (relative change of a weight above
+   ``model_tol``). The features of the model are odd and the cost is even, so
+   the critic is mirror-symmetric, ``V(-x) = V(x)``: every sweep visits half
+   the grid and copies each value to the mirror node (see :func:`_sweep`).
 3. **Action**: ``u(k) = argmin_{|u| <= u_max} R u^2 + V(f(x(k)) + g(x(k)) u)``,
    on a fine grid of candidates refined by a parabola (the bound is respected
    by construction).
@@ -242,8 +246,17 @@ def _best_action(V, G, ab, u_max, R, Q, gamma, n_u, use_critic):
     c_hi = 0.0
     c_prev = np.inf
     ci, cti, cj, ctj = 0, 0.0, 0, 0.0
-    for q in range(n_u):
-        u = -u_max + q * du
+    u_b = 0.0
+    # n_u candidates, then (step n_u) the vertex of the parabola through the best one and its neighbours
+    for q in range(n_u + 1):
+        if q < n_u:
+            u = -u_max + q * du
+        else:
+            u_b = -u_max + ib * du
+            curv = c_lo - 2.0 * best + c_hi  # the neighbours' costs from the candidates
+            if not (0 < ib < n_u - 1 and curv > 1e-12):
+                break
+            u = u_b + 0.5 * du * (c_lo - c_hi) / curv
         th1 = ab[0] + ab[2] * u
         om1 = ab[1] + ab[3] * u
         if use_critic:
@@ -253,6 +266,10 @@ def _best_action(V, G, ab, u_max, R, Q, gamma, n_u, use_critic):
             i, ti, j, tj = 0, 0.0, 0, 0.0
             w = _wrap(th1)
             c = R * u * u + Q * w * w
+        if q == n_u:
+            if c < best:
+                return u, c, i, ti, j, tj
+            break
         if q == ib + 1:
             c_hi = c  # the right neighbour of the best so far (kept if the best does not move)
         if c < best:
@@ -261,24 +278,6 @@ def _best_action(V, G, ab, u_max, R, Q, gamma, n_u, use_critic):
             c_lo = c_prev
             ci, cti, cj, ctj = i, ti, j, tj
         c_prev = c
-    # parabola through the best candidate and its neighbours (their costs from the loop above)
-    if 0 < ib < n_u - 1:
-        curv = c_lo - 2.0 * best + c_hi
-        u_b = -u_max + ib * du
-        if curv > 1e-12:
-            u = u_b + 0.5 * du * (c_lo - c_hi) / curv
-            th1 = ab[0] + ab[2] * u
-            om1 = ab[1] + ab[3] * u
-            if use_critic:
-                i, ti, j, tj = _locate(thn, thw, omn, omw, th1, om1)
-                c = R * u * u + gamma * _interp(V, i, ti, j, tj)
-            else:
-                i, ti, j, tj = 0, 0.0, 0, 0.0
-                w = _wrap(th1)
-                c = R * u * u + Q * w * w
-            if c < best:
-                return u, c, i, ti, j, tj
-        return u_b, best, ci, cti, cj, ctj
     return -u_max + ib * du, best, ci, cti, cj, ctj
 
 
