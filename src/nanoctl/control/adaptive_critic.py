@@ -59,6 +59,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden_into, random_input_weights
 
 __all__ = ["AdaptiveCriticConfig", "AdaptiveCriticState", "init", "step", "ac_features", "ac_features_into",
@@ -95,23 +96,23 @@ class AdaptiveCriticConfig:
 
     def __post_init__(self) -> None:
         if self.m < 1 or self.n_a < 1 or self.n_c < 1:
-            raise ValueError(f"AdaptiveCriticConfig: m, n_a, n_c must be >= 1, got {self.m}, {self.n_a}, {self.n_c}.")
+            raise ConfigError(f"AdaptiveCriticConfig: m, n_a, n_c must be >= 1, got {self.m}, {self.n_a}, {self.n_c}.")
         if not self.dt > 0:
-            raise ValueError(f"AdaptiveCriticConfig: `dt` must be > 0 s, got {self.dt}.")
+            raise ConfigError(f"AdaptiveCriticConfig: `dt` must be > 0 s, got {self.dt}.")
         if not 0 <= self.gamma <= 1:
-            raise ValueError(f"AdaptiveCriticConfig: `gamma` must be in [0, 1] (Eq. (2), paper 5), got {self.gamma}.")
+            raise ConfigError(f"AdaptiveCriticConfig: `gamma` must be in [0, 1] (Eq. (2), paper 5), got {self.gamma}.")
         if self.alpha_a < 0 or self.alpha_c < 0:
-            raise ValueError(f"AdaptiveCriticConfig: gains must be >= 0, got alpha_a={self.alpha_a}, alpha_c={self.alpha_c}.")
+            raise ConfigError(f"AdaptiveCriticConfig: gains must be >= 0, got alpha_a={self.alpha_a}, alpha_c={self.alpha_c}.")
         if self.Q < 0 or self.R < 0:
-            raise ValueError(f"AdaptiveCriticConfig: Q and R must be >= 0, got {self.Q}, {self.R}.")
+            raise ConfigError(f"AdaptiveCriticConfig: Q and R must be >= 0, got {self.Q}, {self.R}.")
         if self.mapping not in MAPPINGS:
-            raise ValueError(f"AdaptiveCriticConfig: mapping must be one of {list(MAPPINGS)}, got {self.mapping!r}.")
+            raise ConfigError(f"AdaptiveCriticConfig: mapping must be one of {list(MAPPINGS)}, got {self.mapping!r}.")
         if self.critic_rule not in CRITIC_RULES:
-            raise ValueError(f"AdaptiveCriticConfig: critic_rule must be one of {list(CRITIC_RULES)}, got {self.critic_rule!r}.")
+            raise ConfigError(f"AdaptiveCriticConfig: critic_rule must be one of {list(CRITIC_RULES)}, got {self.critic_rule!r}.")
         if len(self.u_max) not in (1, self.m):
-            raise ValueError(f"AdaptiveCriticConfig: u_max needs 1 or m={self.m} entries, got {len(self.u_max)}.")
+            raise ConfigError(f"AdaptiveCriticConfig: u_max needs 1 or m={self.m} entries, got {len(self.u_max)}.")
         if self.mapping == "filtered" and not self.lam > 0:
-            raise ValueError(f"AdaptiveCriticConfig: `lam` must be > 0 s, got {self.lam}.")
+            raise ConfigError(f"AdaptiveCriticConfig: `lam` must be > 0 s, got {self.lam}.")
 
     @property
     def n_action_inputs(self) -> int:

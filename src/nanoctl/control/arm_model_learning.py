@@ -56,7 +56,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.model_learning_critic import _rls  # the pendulum design's RLS step (Ljung 1999, Sec. 11.2)
+from nanoctl.control.model_learning_critic import (
+    _rls,  # the pendulum design's RLS step (Ljung 1999, Sec. 11.2)
+)
+from nanoctl.errors import ConfigError
 from nanoctl.numerics.integrators import rk4_zoh_into
 
 __all__ = ["N_FEATURES", "ArmModelLearningConfig", "arm_loop", "run_trial"]
@@ -85,18 +88,18 @@ class ArmModelLearningConfig:
         for name, unit in (("dt", "s"), ("u_max", "N m")):
             v = getattr(self, name)
             if not (v > 0 and np.isfinite(v)):
-                raise ValueError(f"ArmModelLearningConfig: `{name}` must be finite and > 0 {unit}, got {v}.")
+                raise ConfigError(f"ArmModelLearningConfig: `{name}` must be finite and > 0 {unit}, got {v}.")
         if not (self.Q > 0 and self.R > 0 and self.hold_weight >= 1):
-            raise ValueError("ArmModelLearningConfig: need Q > 0, R > 0 and hold_weight >= 1, got "
+            raise ConfigError("ArmModelLearningConfig: need Q > 0, R > 0 and hold_weight >= 1, got "
                              f"{self.Q}, {self.R}, {self.hold_weight}.")
         if not self.settle_time >= 0:
-            raise ValueError(f"ArmModelLearningConfig: `settle_time` must be >= 0 s, got {self.settle_time}.")
+            raise ConfigError(f"ArmModelLearningConfig: `settle_time` must be >= 0 s, got {self.settle_time}.")
         if not (0 < self.forgetting <= 1 and self.rls_p0 > 0 and self.model_tol >= 0):
-            raise ValueError("ArmModelLearningConfig: need forgetting in (0, 1], rls_p0 > 0, model_tol >= 0.")
+            raise ConfigError("ArmModelLearningConfig: need forgetting in (0, 1], rls_p0 > 0, model_tol >= 0.")
         if len(self.input_gain_guess) != 4:
-            raise ValueError("ArmModelLearningConfig: `input_gain_guess` must hold 4 entries (2 x 2, row-major).")
+            raise ConfigError("ArmModelLearningConfig: `input_gain_guess` must hold 4 entries (2 x 2, row-major).")
         if not 0 < self.observer_gain < 2:
-            raise ValueError(f"ArmModelLearningConfig: `observer_gain` must be in (0, 2), got {self.observer_gain}.")
+            raise ConfigError(f"ArmModelLearningConfig: `observer_gain` must be in (0, 2), got {self.observer_gain}.")
 
     def hyper(self) -> NDArray[np.float64]:
         """``[dt, u_max, Q, R, k_s, hold_weight, forgetting, model_tol, L, critic_on]``."""

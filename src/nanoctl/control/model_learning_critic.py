@@ -65,6 +65,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.sim.integrators import rk4_step_into
 
 __all__ = ["ModelLearningCriticConfig", "critic_grid", "critic_tables", "mlc_loop", "run_trial", "N_FEATURES"]
@@ -100,18 +101,18 @@ class ModelLearningCriticConfig:
 
     def __post_init__(self) -> None:
         if not self.dt > 0:
-            raise ValueError(f"ModelLearningCriticConfig: `dt` must be > 0 s, got {self.dt}.")
+            raise ConfigError(f"ModelLearningCriticConfig: `dt` must be > 0 s, got {self.dt}.")
         if not self.u_max > 0 or not np.isfinite(self.u_max):
-            raise ValueError(f"ModelLearningCriticConfig: `u_max` must be finite and > 0, got {self.u_max}.")
+            raise ConfigError(f"ModelLearningCriticConfig: `u_max` must be finite and > 0, got {self.u_max}.")
         if not 0 < self.gamma <= 1:
-            raise ValueError(f"ModelLearningCriticConfig: `gamma` must be in (0, 1], got {self.gamma}.")
+            raise ConfigError(f"ModelLearningCriticConfig: `gamma` must be in (0, 1], got {self.gamma}.")
         if self.n_theta < 4 or self.n_omega < 3 or self.n_u_sweep < 3 or self.n_u_act < 3:
-            raise ValueError("ModelLearningCriticConfig: need n_theta >= 4, n_omega >= 3, n_u_sweep >= 3 and "
+            raise ConfigError("ModelLearningCriticConfig: need n_theta >= 4, n_omega >= 3, n_u_sweep >= 3 and "
                              f"n_u_act >= 3, got {self.n_theta}, {self.n_omega}, {self.n_u_sweep}, {self.n_u_act}.")
         if not self.omega_max > 0:
-            raise ValueError(f"ModelLearningCriticConfig: `omega_max` must be > 0 rad/s, got {self.omega_max}.")
+            raise ConfigError(f"ModelLearningCriticConfig: `omega_max` must be > 0 rad/s, got {self.omega_max}.")
         if self.max_sweeps < 0 or not 0 < self.forgetting <= 1 or not self.rls_p0 > 0:
-            raise ValueError("ModelLearningCriticConfig: need max_sweeps >= 0, forgetting in (0, 1], rls_p0 > 0.")
+            raise ConfigError("ModelLearningCriticConfig: need max_sweeps >= 0, forgetting in (0, 1], rls_p0 > 0.")
 
     def hyper(self) -> NDArray[np.float64]:
         """``[dt, u_max, Q, R, gamma, n_u_sweep, n_u_act, max_sweeps, sweep_tol, forgetting, L, critic_on,

@@ -53,6 +53,7 @@ from nanoctl.control.pushing_pd import (
     filtered_error_k,
     split_measurement,
 )
+from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden, nn_output, random_input_weights
 
 __all__ = ["NNForceConfig", "NNForceState", "init", "step", "nn_force_control_k", "nn_force_update_k",
@@ -72,9 +73,9 @@ class NNForceConfig(StageGains):
     def __post_init__(self) -> None:
         check_stage_gains(self, ("input_scale",))
         if not self.learning_rate >= 0:
-            raise ValueError(f"NNForceConfig: `learning_rate` must be >= 0, got {self.learning_rate}.")
+            raise ConfigError(f"NNForceConfig: `learning_rate` must be >= 0, got {self.learning_rate}.")
         if not self.n_hidden >= 1:
-            raise ValueError(f"NNForceConfig: `n_hidden` must be >= 1, got {self.n_hidden}.")
+            raise ConfigError(f"NNForceConfig: `n_hidden` must be >= 1, got {self.n_hidden}.")
 
     def arrays(self) -> tuple[NDArray[np.float64], ...]:
         """``(omega, Q, Lambda, K_v, K_f, input_scale)`` as float arrays for the kernels."""
@@ -152,7 +153,7 @@ def expected_feature_power(n_hidden: int, v_scale: float = 1.0) -> float:
     ``E tanh^2(b) = (1/v) int_0^v tanh^2 = 1 - tanh(v) / v``.
     """
     if not (n_hidden >= 1 and v_scale > 0):
-        raise ValueError(f"expected_feature_power: need n_hidden >= 1 and v_scale > 0, got {n_hidden}, {v_scale}.")
+        raise ConfigError(f"expected_feature_power: need n_hidden >= 1 and v_scale > 0, got {n_hidden}, {v_scale}.")
     return n_hidden * (1.0 - np.tanh(v_scale) / v_scale)
 
 
@@ -191,11 +192,11 @@ def band_gains(*, omega: tuple[float, float, float], lam: float, n_hidden: int, 
     ``s^2 + w^2 K_v s + w^2 c`` is critically damped for ``K_v = 2 sqrt(c) / w``.
     """
     if not (speed > 0 and band > 0 and lam > 0):
-        raise ValueError(f"band_gains: speed, band and lam must be > 0, got {speed}, {band}, {lam}.")
+        raise ConfigError(f"band_gains: speed, band and lam must be > 0, got {speed}, {band}, {lam}.")
     c = speed / (band * lam)
     power = expected_feature_power(n_hidden, v_scale) if feature_power is None else float(feature_power)
     if not power > 0:
-        raise ValueError(f"band_gains: feature_power must be > 0, got {power}.")
+        raise ConfigError(f"band_gains: feature_power must be > 0, got {power}.")
     F = c / power
     kv = tuple(float(2.0 * np.sqrt(c) / w) for w in omega)
     return float(F), kv  # type: ignore[return-value]

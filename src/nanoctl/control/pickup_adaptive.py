@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 from nanoctl.control.pickup_pd import check_header, errors_k, signals_k
+from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden, random_input_weights
 
 __all__ = ["AdaptiveConfig", "AdaptiveState", "init", "step", "step_k"]
@@ -71,12 +72,12 @@ class AdaptiveConfig:
     def __post_init__(self) -> None:
         check_header(self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p, "AdaptiveConfig")
         if self.n_hidden < 1:
-            raise ValueError(f"AdaptiveConfig: `n_hidden` must be >= 1, got {self.n_hidden}.")
+            raise ConfigError(f"AdaptiveConfig: `n_hidden` must be >= 1, got {self.n_hidden}.")
         for name in ("learning_rate", "input_scale", "v_scale", "v_max"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"AdaptiveConfig: `{name}` must be > 0, got {getattr(self, name)}.")
+                raise ConfigError(f"AdaptiveConfig: `{name}` must be > 0, got {getattr(self, name)}.")
         if not self.e_modification >= 0:
-            raise ValueError(f"AdaptiveConfig: `e_modification` must be >= 0, got {self.e_modification}.")
+            raise ConfigError(f"AdaptiveConfig: `e_modification` must be >= 0, got {self.e_modification}.")
 
     def as_array(self) -> NDArray[np.float64]:
         """Header + ``[Gamma, kappa, input_scale, n, v_max]``."""

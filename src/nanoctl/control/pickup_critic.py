@@ -45,7 +45,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k, signals_k
+from nanoctl.control.pickup_pd import (
+    FilteredErrorHeader,
+    check_header,
+    errors_k,
+    signals_k,
+)
+from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden, random_input_weights
 from nanoctl.observers.high_gain import HighGainObserver, observer_step
 
@@ -72,10 +78,10 @@ class CriticConfig(FilteredErrorHeader):
     def __post_init__(self) -> None:
         check_header(self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p, "CriticConfig")
         if self.n_action < 1 or self.n_critic < 1:
-            raise ValueError(f"CriticConfig: n_action and n_critic must be >= 1, got {self.n_action}, {self.n_critic}.")
+            raise ConfigError(f"CriticConfig: n_action and n_critic must be >= 1, got {self.n_action}, {self.n_critic}.")
         for name in ("action_rate", "critic_rate", "input_scale", "v_scale"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"CriticConfig: `{name}` must be > 0, got {getattr(self, name)}.")
+                raise ConfigError(f"CriticConfig: `{name}` must be > 0, got {getattr(self, name)}.")
         gain_conditions(self, warn=True, stacklevel=4)
 
     def as_array(self) -> NDArray[np.float64]:

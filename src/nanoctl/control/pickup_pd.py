@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.numerics.small import vec4
 
 __all__ = ["PDConfig", "PDState", "init", "step", "step_k", "errors_k", "N_SIGNALS", "SIGNALS", "signals_k"]
@@ -48,12 +49,12 @@ def check_header(sample_time: float, Lambda: float, kv: float, R_b: float, theta
     """Validate the common controller parameters (raises ``ValueError`` naming the key)."""
     for name, v in (("sample_time", sample_time), ("R_b", R_b), ("m_p", m_p)):
         if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"{who}: `{name}` must be finite and > 0, got {v}.")
+            raise ConfigError(f"{who}: `{name}` must be finite and > 0, got {v}.")
     for name, v in (("Lambda", Lambda), ("kv", kv)):
         if not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"{who}: `{name}` must be finite and >= 0 1/s, got {v}.")
+            raise ConfigError(f"{who}: `{name}` must be finite and >= 0 1/s, got {v}.")
     if not abs(theta) < np.pi / 2:
-        raise ValueError(f"{who}: `theta` must be in (-pi/2, pi/2), got {theta}.")
+        raise ConfigError(f"{who}: `theta` must be in (-pi/2, pi/2), got {theta}.")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

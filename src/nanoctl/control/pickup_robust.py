@@ -47,8 +47,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.control.pickup_pd import (
+    FilteredErrorHeader,
+    check_header,
+    errors_k,
+    signals_k,
+)
+from nanoctl.errors import ConfigError
 from nanoctl.physics.adhesion import AdhesionEnvironment
-from nanoctl.control.pickup_pd import FilteredErrorHeader, check_header, errors_k, signals_k
 
 _ENV = AdhesionEnvironment()
 
@@ -94,12 +100,12 @@ class RobustConfig(FilteredErrorHeader):
         for name in ("m_b", "v_max", "beta"):
             v = getattr(self, name)
             if not v > 0:
-                raise ValueError(f"RobustConfig: `{name}` must be > 0, got {v}.")
+                raise ConfigError(f"RobustConfig: `{name}` must be > 0, got {v}.")
         if not (self.bound_ratio >= 0 and self.hamaker_bs >= 0 and self.hamaker_bp >= 0):
-            raise ValueError("RobustConfig: `bound_ratio`, `hamaker_bs`, `hamaker_bp` must be >= 0.")
+            raise ConfigError("RobustConfig: `bound_ratio`, `hamaker_bs`, `hamaker_bp` must be >= 0.")
         for name, allowed in (("fhat_form", FHAT_FORMS), ("v1_sign", V1_SIGNS), ("saturation_test", SATURATION_TESTS)):
             if getattr(self, name) not in allowed:
-                raise ValueError(f"RobustConfig: `{name}` must be one of {allowed}, got {getattr(self, name)!r}.")
+                raise ConfigError(f"RobustConfig: `{name}` must be one of {allowed}, got {getattr(self, name)!r}.")
 
     def as_array(self) -> NDArray[np.float64]:
         """Header + ``[m_b, A_bs, A_bp, v_max, beta, bound_ratio, form, v1_sign(+1/-1), sat_test]``."""

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.errors import InputError
+from nanoctl.errors import ConfigError, InputError
 
 __all__ = ["StageGains", "check_stage_gains", "PushingPDConfig", "PushingPDState", "init", "step", "split_measurement", "filtered_error_k", "pd_control_k",
            "gains_from_bandwidth"]
@@ -51,7 +51,7 @@ def gains_from_bandwidth(omega: tuple[float, float, float], lam: tuple[float, fl
                          ratio: float) -> tuple[float, float, float]:
     """``K_v,i = ratio Lambda_i / w_i^2`` [s]: the ``r`` loop pole ``w_i^2 K_v,i`` at ``ratio`` times ``Lambda_i``."""
     if not ratio > 0:
-        raise ValueError(f"gains_from_bandwidth: `ratio` must be > 0, got {ratio}.")
+        raise ConfigError(f"gains_from_bandwidth: `ratio` must be > 0, got {ratio}.")
     return tuple(float(ratio * l / (w * w)) for w, l in zip(omega, lam))  # type: ignore[return-value]
 
 
@@ -79,17 +79,17 @@ def check_stage_gains(cfg: StageGains, extra_positive: tuple[str, ...] = ()) -> 
     """Validate the :class:`StageGains` fields of ``cfg`` (and the 3-vectors ``extra_positive``)."""
     who = type(cfg).__name__
     if not (np.isfinite(cfg.dt) and cfg.dt > 0):
-        raise ValueError(f"{who}: `dt` must be > 0 s, got {cfg.dt}.")
+        raise ConfigError(f"{who}: `dt` must be > 0 s, got {cfg.dt}.")
     for name in ("omega", "quality", "lam", *extra_positive):
         v = getattr(cfg, name)
         if len(v) != 3 or not all(np.isfinite(a) and a > 0 for a in v):
-            raise ValueError(f"{who}: `{name}` needs 3 entries > 0, got {v}.")
+            raise ConfigError(f"{who}: `{name}` needs 3 entries > 0, got {v}.")
     if len(cfg.k_f) != 3:
-        raise ValueError(f"{who}: `k_f` needs 3 entries, got {cfg.k_f}.")
+        raise ConfigError(f"{who}: `k_f` needs 3 entries, got {cfg.k_f}.")
     gains_from_bandwidth(cfg.omega, cfg.lam, cfg.kv_ratio)
     if cfg.k_v_explicit is not None and (len(cfg.k_v_explicit) != 3 or not all(
             np.isfinite(v) and v > 0 for v in cfg.k_v_explicit)):
-        raise ValueError(f"{who}: `k_v_explicit` needs 3 entries > 0 s, got {cfg.k_v_explicit}.")
+        raise ConfigError(f"{who}: `k_v_explicit` needs 3 entries > 0 s, got {cfg.k_v_explicit}.")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

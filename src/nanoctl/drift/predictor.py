@@ -101,7 +101,7 @@ class KalmanCVPredictor:
 
     def __post_init__(self) -> None:
         if not (self.measurement_std > 0 and self.accel_std > 0):
-            raise ValueError(f"KalmanCVPredictor: measurement_std and accel_std must be > 0, got "
+            raise InputError(f"KalmanCVPredictor: measurement_std and accel_std must be > 0, got "
                              f"{self.measurement_std}, {self.accel_std}.")
 
     def advance(self, t, drift, *, temperature=None):
@@ -186,9 +186,9 @@ class NNPredictor:
 
     def __post_init__(self) -> None:
         if self.n_history < 1 or self.n_hidden < 1:
-            raise ValueError(f"NNPredictor: n_history and n_hidden must be >= 1, got {self.n_history}, {self.n_hidden}.")
+            raise InputError(f"NNPredictor: n_history and n_hidden must be >= 1, got {self.n_history}, {self.n_hidden}.")
         if self.n_window < self.n_history + 2 or self.n_initial < self.n_history + 2:
-            raise ValueError(f"NNPredictor: n_initial and n_window must be >= n_history + 2 = {self.n_history + 2}, "
+            raise InputError(f"NNPredictor: n_initial and n_window must be >= n_history + 2 = {self.n_history + 2}, "
                              f"got {self.n_initial}, {self.n_window}.")
 
     @property

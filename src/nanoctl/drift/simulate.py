@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from nanoctl.errors import InputError
+
 __all__ = ["DriftModel", "drift_path", "Sample", "make_sample", "scan", "SimulatedSequence", "simulate_sequence",
            "shifted_sequence", "SURFACES", "DRIFT_KINDS"]
 
@@ -64,9 +66,9 @@ class DriftModel:
 
     def __post_init__(self) -> None:
         if self.kind not in DRIFT_KINDS:
-            raise ValueError(f"DriftModel.kind must be one of {', '.join(DRIFT_KINDS)}, got {self.kind!r}.")
+            raise InputError(f"DriftModel.kind must be one of {', '.join(DRIFT_KINDS)}, got {self.kind!r}.")
         if self.period <= 0 or self.alpha <= 0 or self.walk_std < 0 or self.temperature_noise < 0:
-            raise ValueError("DriftModel: period and alpha must be > 0; walk_std and temperature_noise >= 0.")
+            raise InputError("DriftModel: period and alpha must be > 0; walk_std and temperature_noise >= 0.")
 
 
 def drift_path(model: DriftModel, t: NDArray[np.float64], rng: np.random.Generator
@@ -141,7 +143,7 @@ def make_sample(rng: np.random.Generator, kind: str = "particles", *, shape: tup
     margin wraps the texture periodically.
     """
     if kind not in SURFACES:
-        raise ValueError(f"make_sample: kind must be one of {', '.join(SURFACES)}, got {kind!r}.")
+        raise InputError(f"make_sample: kind must be one of {', '.join(SURFACES)}, got {kind!r}.")
     R, C = shape
     Ny, Nx = R + 2 * margin, C + 2 * margin
     # band-limited texture: white noise filtered with a Gaussian of correlation length texture_corr_px
@@ -302,7 +304,7 @@ def simulate_sequence(rng: np.random.Generator, *, n_frames: int = 10, interval_
         Canvas margin around the scan [px].
     """
     if manipulation not in ("none", "push", "rewrite"):
-        raise ValueError(f"simulate_sequence: manipulation must be none, push or rewrite, got {manipulation!r}.")
+        raise InputError(f"simulate_sequence: manipulation must be none, push or rewrite, got {manipulation!r}.")
     drift = drift or DriftModel()
     sample = make_sample(rng, "particles" if manipulation == "push" and surface == "texture" else surface,
                          shape=shape, pixel_size=pixel_size, margin=margin)

@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from nanoctl.errors import InputError
+
 __all__ = ["raised_cosine_window", "raised_cosine_factor"]
 
 
@@ -42,7 +44,7 @@ def raised_cosine_window(shape: tuple[int, int] | int, *, dtype: type = np.float
         shape = (int(shape), int(shape))
     my, mx = (int(s) for s in shape)
     if my < 2 or mx < 2:
-        raise ValueError(f"raised_cosine_window: size must be >= 2 pixels, got {shape}.")
+        raise InputError(f"raised_cosine_window: size must be >= 2 pixels, got {shape}.")
     w = np.outer(raised_cosine_factor(my), raised_cosine_factor(mx))  # Eq. (4), paper 2: w = w_x * w_y
     return w.astype(dtype)
 

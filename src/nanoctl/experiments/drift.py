@@ -29,11 +29,22 @@ import numpy as np
 from pydantic import Field
 
 from nanoctl.config import StrictModel
-from nanoctl.drift.estimate import PAPER_PARAMS, EstimatorParams, estimate_pair, estimate_sequence
-from nanoctl.drift.predictor import (ConstantVelocityPredictor, KalmanCVPredictor, LastValuePredictor, NNPredictor,
-                                     one_step_predictions)
+from nanoctl.drift.estimate import (
+    PAPER_PARAMS,
+    EstimatorParams,
+    estimate_pair,
+    estimate_sequence,
+)
+from nanoctl.drift.predictor import (
+    ConstantVelocityPredictor,
+    KalmanCVPredictor,
+    LastValuePredictor,
+    NNPredictor,
+    one_step_predictions,
+)
 from nanoctl.drift.reconstruction import sinc_reconstruct
 from nanoctl.drift.simulate import DriftModel, shifted_sequence, simulate_sequence
+from nanoctl.errors import ConfigError
 from nanoctl.experiments.registry import claim, describe
 
 NAME = "drift"
@@ -156,7 +167,7 @@ def _scenario(rng: np.random.Generator, cfg: EstimationCfg, name: str):
         kw["margin"] = cfg.image_px // 2 + int(max(abs(x) for x in cfg.jump_px))
         return simulate_sequence(rng, surface="particles", jump_px=tuple(cfg.jump_px),
                                  jump_frame=cfg.n_frames // 2, **kw)
-    raise ValueError(f"unknown scenario {name!r}; allowed: {', '.join(SCENARIOS)}")
+    raise ConfigError(f"unknown scenario {name!r}; allowed: {', '.join(SCENARIOS)}")
 
 
 def _errors(est: np.ndarray, truth: np.ndarray) -> dict[str, Any]:
@@ -390,7 +401,7 @@ def _prediction(cfg: PredictionCfg, rng: np.random.Generator, progress) -> dict[
     series = {}
     start = 20  # errors after the offline training on the first 20 measurements (Sec. IV, paper 2)
     if tt.size <= start:
-        raise ValueError(f"prediction: only {tt.size} of {n} simulated frames got a drift value; the one-step "
+        raise ConfigError(f"prediction: only {tt.size} of {n} simulated frames got a drift value; the one-step "
                          f"errors need more than {start} (use a larger prediction.image_px or a slower drift)")
     with progress.bar(len(preds), "drift prediction") as bar:
         for name, p in preds.items():

@@ -28,10 +28,17 @@ from nanoctl.control.pickup_adaptive import step_k as adaptive_step
 from nanoctl.control.pickup_critic import step_k as critic_step
 from nanoctl.control.pickup_pd import step_k as pd_step
 from nanoctl.control.pickup_robust import step_k as robust_step
+from nanoctl.errors import ConfigError
 from nanoctl.experiments.registry import claim, describe
 from nanoctl.observers.high_gain import HighGainObserver
 from nanoctl.physics.adhesion import AdhesionEnvironment
-from nanoctl.plants.pickup import PickupParams, detachment_force, detect_events, gap, step_plant
+from nanoctl.plants.pickup import (
+    PickupParams,
+    detachment_force,
+    detect_events,
+    gap,
+    step_plant,
+)
 from nanoctl.sim.noise import DualToneNoise
 from nanoctl.sim.trajectory import Trajectory
 
@@ -230,7 +237,7 @@ def controller(cfg: Config, name: str, rng: np.random.Generator):
                                               v_max=a.v_max, **common)
         st = pickup_adaptive.init(conf, rng)
     else:
-        raise ValueError(f"unknown pick-up controller {name!r}; one of {sorted(CONTROLLER_IDS)}.")
+        raise ConfigError(f"unknown pick-up controller {name!r}; one of {sorted(CONTROLLER_IDS)}.")
     return CONTROLLER_IDS[name], conf, conf.as_array(), st.as_array()
 
 
@@ -303,7 +310,7 @@ def cost(t, e, v, F_ext, *, Q: float, R: float, units: str) -> float:
     elif units == "mm_ms_newton":
         x, u, tt = e * 1e3, F_ext, t * 1e3
     else:
-        raise ValueError(f"cost units must be one of {sorted(COST_UNITS)}, got {units!r}.")
+        raise ConfigError(f"cost units must be one of {sorted(COST_UNITS)}, got {units!r}.")
     f = Q * x * x + R * u * u  # Eq. (6.1), paper 1
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(tt)))
 

@@ -44,8 +44,9 @@ from pydantic import Field
 
 from nanoctl._jit import pure
 from nanoctl.config import StrictModel
-from nanoctl.experiments.registry import claim, describe
+from nanoctl.errors import ConfigError
 from nanoctl.experiments._pushing_setup import nn_force_setup, pushing_plant
+from nanoctl.experiments.registry import claim, describe
 from nanoctl.plants.pushing import PushingParams, detect_events
 from nanoctl.plants.substrate import Substrate
 from nanoctl.sim.noise import UniformNoise
@@ -274,7 +275,7 @@ def _compensator(cfg: Config, rng: np.random.Generator, *, images: bool):
 def case_spec(name: str) -> dict[str, Any]:
     """``controller``, ``rough``, ``drift`` ('none', 'uncompensated', 'truth', 'compensator') of a case."""
     if name not in CASE_NAMES:
-        raise ValueError(f"unknown pushing case {name!r}; known: {', '.join(CASE_NAMES)}.")
+        raise ConfigError(f"unknown pushing case {name!r}; known: {', '.join(CASE_NAMES)}.")
     ctrl, rest = name.split("_", 1)
     rule = None
     for suffix in ("decade", "fast"):
@@ -434,9 +435,12 @@ def _figure(out: Path, name: str, series: dict[str, np.ndarray], cfg: Config) ->
 
 
 def _comparison_figure(out: Path, results: dict[str, dict[str, Any]]) -> str:
-    from nanoctl.experiments.plotting import new_figure, save_figure
-
-    from nanoctl.experiments.plotting import legend_outside, line_style
+    from nanoctl.experiments.plotting import (
+        legend_outside,
+        line_style,
+        new_figure,
+        save_figure,
+    )
 
     fig, ax = new_figure(2, 1, width=8.5, height=2.4)
     for i, (name, res) in enumerate(results.items()):  # distinct colour + dash for any number of cases

@@ -64,6 +64,7 @@ from pydantic import Field
 from nanoctl.config import StrictModel
 from nanoctl.control import adaptive_critic as ac
 from nanoctl.control.gain_check import check_theorem1, input_gain_range
+from nanoctl.errors import ConfigError
 from nanoctl.experiments._pushing_setup import nn_force_setup, pushing_plant
 from nanoctl.experiments.registry import claim, describe
 from nanoctl.nn.approximator import hidden
@@ -303,7 +304,7 @@ def run_case(cfg: Config, name: str, *, seed: int = 0, compiled: bool = True,
     ``online`` replaces the adaptive-critic settings of an online case (ablation study).
     """
     if name not in CASES:
-        raise ValueError(f"pushing_rl: unknown case {name!r}; known: {', '.join(CASES)}.")
+        raise ConfigError(f"pushing_rl: unknown case {name!r}; known: {', '.join(CASES)}.")
     sc = cfg.sim
     dt = sc.dt
     params, sub = build_plant(cfg)
@@ -583,7 +584,7 @@ def run(cfg: Config, out: Path, *, seed: int, progress) -> dict[str, Any]:
     out = Path(out)
     for c in cfg.cases:
         if c not in CASES:
-            raise ValueError(f"pushing_rl: unknown case {c!r}; known: {', '.join(CASES)}.")
+            raise ConfigError(f"pushing_rl: unknown case {c!r}; known: {', '.join(CASES)}.")
     t0 = time.perf_counter()
     results: dict[str, dict[str, Any]] = {}
     figures = []
