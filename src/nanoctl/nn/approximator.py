@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 
 __all__ = ["hidden", "hidden_into", "nn_output", "TwoLayerNN", "random_input_weights"]
 
@@ -57,7 +58,7 @@ def nn_output(W, phi):
 def random_input_weights(rng: np.random.Generator, n_in: int, n_hidden: int, scale: float = 1.0) -> NDArray[np.float64]:
     """Fixed random ``V`` of shape ``(n_in + 1, n_hidden)``, entries ``U(-scale, scale)``."""
     if n_in < 1 or n_hidden < 1:
-        raise ValueError(f"random_input_weights: n_in and n_hidden must be >= 1, got {n_in}, {n_hidden}.")
+        raise ConfigError(f"random_input_weights: n_in and n_hidden must be >= 1, got {n_in}, {n_hidden}.")
     return rng.uniform(-scale, scale, size=(n_in + 1, n_hidden))
 
 
@@ -70,7 +71,7 @@ class TwoLayerNN:
 
     def __post_init__(self) -> None:
         if self.V.shape[1] != self.W.shape[0]:
-            raise ValueError(f"TwoLayerNN: V has {self.V.shape[1]} hidden units, W has {self.W.shape[0]} rows.")
+            raise ConfigError(f"TwoLayerNN: V has {self.V.shape[1]} hidden units, W has {self.W.shape[0]} rows.")
 
     def features(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Hidden activations for one input or a batch ``(N, n_in)``."""

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.physics.adhesion import AdhesionEnvironment, van_der_waals_sphere_plane_k
 
 _ENV = AdhesionEnvironment()
@@ -95,9 +96,9 @@ class HighGainObserver:
         for name in ("eps1", "eps2", "R_b", "m_b", "m_p", "D0"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"HighGainObserver: `{name}` must be finite and > 0, got {v}.")
+                raise ConfigError(f"HighGainObserver: `{name}` must be finite and > 0, got {v}.")
         if self.model not in MODELS:
-            raise ValueError(f"HighGainObserver: `model` must be one of {MODELS}, got {self.model!r}.")
+            raise ConfigError(f"HighGainObserver: `model` must be one of {MODELS}, got {self.model!r}.")
 
     def as_array(self) -> NDArray[np.float64]:
         """The parameter vector ``q`` of the kernels."""

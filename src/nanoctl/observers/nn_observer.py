@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden, nn_output, random_input_weights
 
 __all__ = ["NNObserverConfig", "NNObserverState", "init", "estimate", "learn", "obs_predict_correct", "obs_learn",
@@ -57,11 +58,11 @@ class NNObserverConfig:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ValueError(f"NNObserverConfig: kind must be one of {list(KINDS)}, got {self.kind!r}.")
+            raise ConfigError(f"NNObserverConfig: kind must be one of {list(KINDS)}, got {self.kind!r}.")
         if not self.dt > 0:
-            raise ValueError(f"NNObserverConfig: `dt` must be > 0 s, got {self.dt}.")
+            raise ConfigError(f"NNObserverConfig: `dt` must be > 0 s, got {self.dt}.")
         if self.kind == "residual" and not (0 < self.L1 < 2 and 0 < self.L2 < 4 - 2 * self.L1):
-            raise ValueError(f"NNObserverConfig: need 0 < L1 < 2 and 0 < L2 < 4 - 2 L1, got L1={self.L1}, L2={self.L2}.")
+            raise ConfigError(f"NNObserverConfig: need 0 < L1 < 2 and 0 < L2 < 4 - 2 L1, got L1={self.L1}, L2={self.L2}.")
 
     def hyper(self) -> NDArray[np.float64]:
         """``[kind, alpha_o, l2, L1, L2, b0, dt, wrap]`` for kernels."""

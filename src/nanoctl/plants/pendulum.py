@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.plants.base import Plant, register_in_place
 
 __all__ = ["PendulumParams", "pendulum_dynamics", "pendulum_dynamics_into", "make_pendulum", "wrap_angle"]
@@ -31,7 +32,7 @@ class PendulumParams:
     def __post_init__(self) -> None:
         for name in ("m", "l", "g"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"PendulumParams: `{name}` must be > 0, got {getattr(self, name)}.")
+                raise ConfigError(f"PendulumParams: `{name}` must be > 0, got {getattr(self, name)}.")
 
     def as_array(self) -> np.ndarray:
         """``[m, l, g]``."""

@@ -52,13 +52,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.numerics.integrators import rk4_zoh_of
 from nanoctl.numerics.small import vec4
-from nanoctl.plants.base import Plant
 from nanoctl.physics.adhesion import (
-    AdhesionEnvironment, capillary_sphere_plane_k, electrostatic_sphere_k, roughness_factor_k,
+    AdhesionEnvironment,
+    capillary_sphere_plane_k,
+    electrostatic_sphere_k,
+    roughness_factor_k,
     van_der_waals_sphere_plane_k,
 )
+from nanoctl.plants.base import Plant
 
 __all__ = [
     "PickupParams", "PickupPlant", "dynamics", "forces", "gap", "gap_rate", "step_plant", "integrate",
@@ -118,17 +122,17 @@ class PickupParams:
         for name in ("m_p", "m_b", "R_b", "D0", "initial_gap", "contact_stiffness"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"PickupParams: `{name}` must be finite and > 0, got {v}.")
+                raise ConfigError(f"PickupParams: `{name}` must be finite and > 0, got {v}.")
         if not (self.g >= 0 and np.isfinite(self.g)):
-            raise ValueError(f"PickupParams: `g` must be >= 0 m/s^2, got {self.g}.")
+            raise ConfigError(f"PickupParams: `g` must be >= 0 m/s^2, got {self.g}.")
         if not abs(self.theta) < np.pi / 2:
-            raise ValueError(f"PickupParams: `theta` must be in (-pi/2, pi/2) rad, got {self.theta}.")
+            raise ConfigError(f"PickupParams: `theta` must be in (-pi/2, pi/2) rad, got {self.theta}.")
         if self.contact not in ("penalty", "hard"):
-            raise ValueError(f"PickupParams: `contact` must be 'penalty' or 'hard', got {self.contact!r}.")
+            raise ConfigError(f"PickupParams: `contact` must be 'penalty' or 'hard', got {self.contact!r}.")
         if not self.contact_damping_ratio >= 0:
-            raise ValueError(f"PickupParams: `contact_damping_ratio` must be >= 0, got {self.contact_damping_ratio}.")
+            raise ConfigError(f"PickupParams: `contact_damping_ratio` must be >= 0, got {self.contact_damping_ratio}.")
         if self.initial_gap <= self.D0:
-            raise ValueError(f"PickupParams: `initial_gap` must exceed D0 = {self.D0} m, got {self.initial_gap}.")
+            raise ConfigError(f"PickupParams: `initial_gap` must exceed D0 = {self.D0} m, got {self.initial_gap}.")
 
     def as_array(self) -> PickupKernelParams:
         """The parameters ``p`` of the kernels, read by name (``p.D0``); ``np.asarray(p)`` is the vector."""

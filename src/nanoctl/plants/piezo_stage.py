@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 
 __all__ = ["PiezoStageParams", "stage_dynamics", "stage_frequency_response", "stage_transfer_functions"]
 
@@ -51,15 +52,15 @@ class PiezoStageParams:
 
     def __post_init__(self) -> None:
         if len(self.omega) != 3 or len(self.quality) != 3:
-            raise ValueError("PiezoStageParams: `omega` and `quality` need 3 entries (x, y, z).")
+            raise ConfigError("PiezoStageParams: `omega` and `quality` need 3 entries (x, y, z).")
         if not all(np.isfinite(w) and w > 0 for w in self.omega):
-            raise ValueError(f"PiezoStageParams: `omega` must be > 0 rad/s, got {self.omega}.")
+            raise ConfigError(f"PiezoStageParams: `omega` must be > 0 rad/s, got {self.omega}.")
         if not all(np.isfinite(q) and q > 0 for q in self.quality):
-            raise ValueError(f"PiezoStageParams: `quality` must be > 0, got {self.quality}.")
+            raise ConfigError(f"PiezoStageParams: `quality` must be > 0, got {self.quality}.")
         if not (np.isfinite(self.k_stage) and self.k_stage > 0):
-            raise ValueError(f"PiezoStageParams: `k_stage` must be > 0 N/m, got {self.k_stage}.")
+            raise ConfigError(f"PiezoStageParams: `k_stage` must be > 0 N/m, got {self.k_stage}.")
         if not self.disturbance_bound >= 0:
-            raise ValueError(f"PiezoStageParams: `disturbance_bound` must be >= 0 m, got {self.disturbance_bound}.")
+            raise ConfigError(f"PiezoStageParams: `disturbance_bound` must be >= 0 m, got {self.disturbance_bound}.")
 
     def as_array(self) -> NDArray[np.float64]:
         """``[w_x, w_y, w_z, Q_x, Q_y, Q_z]`` for :func:`stage_dynamics`."""

@@ -53,9 +53,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.numerics.integrators import rk4_zoh_of
-from nanoctl.physics.contact import ContactParams, contact_forces_k, jamming_angle, jkr_contact_k, \
-    particle_substrate_adhesion
+from nanoctl.physics.contact import (
+    ContactParams,
+    contact_forces_k,
+    jamming_angle,
+    jkr_contact_k,
+    particle_substrate_adhesion,
+)
 from nanoctl.plants.base import Plant
 from nanoctl.plants.piezo_stage import PiezoStageParams
 from nanoctl.plants.substrate import surface_height_k
@@ -94,13 +100,13 @@ class PushingParams:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.gamma)):
-            raise ValueError(f"PushingParams: `gamma` must be finite, got {self.gamma}.")
+            raise ConfigError(f"PushingParams: `gamma` must be finite, got {self.gamma}.")
         for name in ("adhesion", "force_cap", "damage_force", "gap_tolerance"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"PushingParams: `{name}` must be > 0, got {v}.")
+                raise ConfigError(f"PushingParams: `{name}` must be > 0, got {v}.")
         if not 0 <= self.indentation0 < self.contact.radius_particle:
-            raise ValueError(f"PushingParams: `indentation0` must be in [0, R_p), got {self.indentation0}.")
+            raise ConfigError(f"PushingParams: `indentation0` must be in [0, R_p), got {self.indentation0}.")
 
     @property
     def direction(self) -> NDArray[np.float64]:
@@ -184,7 +190,7 @@ def make_pushing_params(*, stage: PiezoStageParams | None = None, contact: Conta
     lo, hi = -math.pi / 2 + 0.05, bj
     g = lambda b: _deflection_at(b, contact, A)[0] - nominal_deflection  # noqa: E731
     if not (g(lo) < 0 < g(hi)):
-        raise ValueError(f"make_pushing_params: no pushing angle in ({lo:.3f}, {hi:.3f}) rad gives a deflection "
+        raise ConfigError(f"make_pushing_params: no pushing angle in ({lo:.3f}, {hi:.3f}) rad gives a deflection "
                          f"of {nominal_deflection} m (A_ps = {A} N, k_z = {contact.k_z} N/m).")
     beta0 = brentq(g, lo, hi, xtol=1e-14)
     _, d0 = _deflection_at(beta0, contact, A)

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 
 __all__ = ["Substrate", "surface_height_k", "surface_estimate_k"]
 
@@ -68,7 +69,7 @@ class Substrate:
     def __post_init__(self) -> None:
         m = np.asarray(self.modes, dtype=float).reshape(-1, 4)
         if not np.all(np.isfinite(m)):
-            raise ValueError("Substrate: `modes` must be finite.")
+            raise ConfigError("Substrate: `modes` must be finite.")
         m.setflags(write=False)
         object.__setattr__(self, "modes", m)
 
@@ -133,7 +134,7 @@ class Substrate:
         Substrate
         """
         if not (rms >= 0 and correlation_length > 0 and n_modes >= 1):
-            raise ValueError(f"Substrate.random_rough: need rms >= 0, correlation_length > 0, n_modes >= 1; "
+            raise ConfigError(f"Substrate.random_rough: need rms >= 0, correlation_length > 0, n_modes >= 1; "
                              f"got {rms}, {correlation_length}, {n_modes}.")
         k = rng.normal(0.0, math.sqrt(2.0) / correlation_length, size=(n_modes, 2))
         phase = rng.uniform(0.0, 2 * math.pi, size=n_modes)
@@ -155,6 +156,6 @@ class Substrate:
 
 def _check(*, amplitude: float, wavenumber: float) -> None:
     if not (np.isfinite(amplitude) and amplitude >= 0):
-        raise ValueError(f"Substrate: `amplitude` must be >= 0 m, got {amplitude}.")
+        raise ConfigError(f"Substrate: `amplitude` must be >= 0 m, got {amplitude}.")
     if not (np.isfinite(wavenumber) and wavenumber >= 0):
-        raise ValueError(f"Substrate: `wavenumber` must be >= 0 rad/m, got {wavenumber}.")
+        raise ConfigError(f"Substrate: `wavenumber` must be >= 0 rad/m, got {wavenumber}.")

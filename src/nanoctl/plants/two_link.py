@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nanoctl._jit import kernel
+from nanoctl.errors import ConfigError
 from nanoctl.plants.base import Plant
 
 __all__ = ["TwoLinkParams", "two_link_dynamics", "two_link_gravity", "two_link_gravity_of_state", "two_link_mass",
@@ -38,7 +39,7 @@ class TwoLinkParams:
     def __post_init__(self) -> None:
         for name in ("m1", "m2", "a1", "a2", "g"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"TwoLinkParams: `{name}` must be > 0, got {getattr(self, name)}.")
+                raise ConfigError(f"TwoLinkParams: `{name}` must be > 0, got {getattr(self, name)}.")
 
     def as_array(self) -> np.ndarray:
         """``[m1, m2, a1, a2, g]``."""

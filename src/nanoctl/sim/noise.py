@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from nanoctl.errors import InputError
+
 __all__ = ["NoNoise", "GaussianNoise", "UniformNoise", "DualToneNoise", "make_noise"]
 
 
@@ -40,7 +42,7 @@ class GaussianNoise:
 
     def __post_init__(self) -> None:
         if not self.variance >= 0:
-            raise ValueError(f"GaussianNoise: `variance` must be >= 0, got {self.variance}.")
+            raise InputError(f"GaussianNoise: `variance` must be >= 0, got {self.variance}.")
 
     def sample(self, rng: np.random.Generator, n_steps: int, dim: int, dt: float) -> NDArray[np.float64]:
         """Draw ``(n_steps, dim)`` samples."""
@@ -55,7 +57,7 @@ class UniformNoise:
 
     def __post_init__(self) -> None:
         if not self.bound >= 0:
-            raise ValueError(f"UniformNoise: `bound` must be >= 0, got {self.bound}.")
+            raise InputError(f"UniformNoise: `bound` must be >= 0, got {self.bound}.")
 
     def sample(self, rng: np.random.Generator, n_steps: int, dim: int, dt: float) -> NDArray[np.float64]:
         """Draw ``(n_steps, dim)`` samples."""
@@ -86,4 +88,4 @@ def make_noise(kind: str, level: float) -> NoNoise | GaussianNoise | UniformNois
         return GaussianNoise(variance=level)
     if kind == "uniform":
         return UniformNoise(bound=level)
-    raise ValueError(f"noise kind must be one of none, gaussian, uniform; got {kind!r}.")
+    raise InputError(f"noise kind must be one of none, gaussian, uniform; got {kind!r}.")

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nanoctl._jit import kernel
+from nanoctl.errors import InputError
 
 __all__ = ["Saturation", "saturate"]
 
@@ -32,7 +33,7 @@ class Saturation:
 
     def __post_init__(self) -> None:
         if any(not b > 0 for b in self.u_max):
-            raise ValueError(f"Saturation: every bound must be > 0 (inf for none), got {self.u_max}.")
+            raise InputError(f"Saturation: every bound must be > 0 (inf for none), got {self.u_max}.")
 
     def as_array(self) -> np.ndarray:
         """Bounds as a float array for kernels."""

@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from nanoctl.errors import InputError
+
 __all__ = ["Trajectory", "first_nonfinite", "truncate_at_divergence", "provenance", "seed_of", "LONG_NAMES"]
 
 
@@ -40,11 +42,11 @@ class Trajectory:
         n = self.t.shape[0]
         for k, v in self.signals.items():
             if v.shape[0] != n:
-                raise ValueError(f"Trajectory: signal '{k}' has {v.shape[0]} rows, time has {n}.")
+                raise InputError(f"Trajectory: signal '{k}' has {v.shape[0]} rows, time has {n}.")
             if k not in self.units:
-                raise ValueError(f"Trajectory: signal '{k}' has no unit.")
+                raise InputError(f"Trajectory: signal '{k}' has no unit.")
         if self.status not in ("ok", "diverged"):
-            raise ValueError(f"Trajectory: status must be 'ok' or 'diverged', got {self.status!r}.")
+            raise InputError(f"Trajectory: status must be 'ok' or 'diverged', got {self.status!r}.")
 
     def __repr__(self) -> str:
         """One short line: steps, time span, signals with units and shapes, status (never the arrays)."""
@@ -80,7 +82,7 @@ class Trajectory:
             else:
                 cols = v.reshape(v.shape[0], -1)
                 if cols.shape[1] != len(u):
-                    raise ValueError(f"Trajectory: signal '{k}' has {cols.shape[1]} columns but {len(u)} units.")
+                    raise InputError(f"Trajectory: signal '{k}' has {cols.shape[1]} columns but {len(u)} units.")
                 for i, ui in enumerate(u):
                     data[f"{k}_{i}"] = xr.DataArray(cols[:, i], dims=("time",),
                                                     attrs=_cf_attrs(k, ui, column=i))
