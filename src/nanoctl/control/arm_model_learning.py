@@ -56,9 +56,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.control.model_learning_critic import (
-    _rls,  # the pendulum design's RLS step (Ljung 1999, Sec. 11.2)
-)
+from nanoctl.control.model_learning_critic import rls_step  # the pendulum design's RLS step
 from nanoctl.errors import ConfigError
 from nanoctl.numerics.integrators import rk4_zoh_into
 
@@ -288,14 +286,14 @@ def arm_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, X, U, Xhat
             # model learning: (x(k-1), tau(k-1)) -> q'(k) - q'(k-1), control-affine features
             _features(xprev[0], xprev[1], uprev[0], uprev[1], us, phi)
             if not use_obs:
-                _rls(W, P, phi, xh[2] - xprev[2], xh[3] - xprev[3], lam, Pphi)
+                rls_step(W, P, phi, xh[2] - xprev[2], xh[3] - xprev[3], lam, Pphi)
             elif k == 1:  # from rest (q'_hat(0) = 0): q(1) - q(0) = T q'(0) + (T/2) (q'(1) - q'(0))
-                _rls(W, P, phi, (2.0 / dt) * (xh[0] - xprev[0] - dt * xprev[2]),
+                rls_step(W, P, phi, (2.0 / dt) * (xh[0] - xprev[0] - dt * xprev[2]),
                      (2.0 / dt) * (xh[1] - xprev[1] - dt * xprev[3]), lam, Pphi)
             else:  # measured angles only: q(k) - 2 q(k-1) + q(k-2) = (T/2) (dq'(k-1) + dq'(k-2))
                 for m in range(N_FEATURES):
                     phi[m] += phi2[m]
-                _rls(W, P, phi, (2.0 / dt) * (xh[0] - 2.0 * xprev[0] + qprev2[0]),
+                rls_step(W, P, phi, (2.0 / dt) * (xh[0] - 2.0 * xprev[0] + qprev2[0]),
                      (2.0 / dt) * (xh[1] - 2.0 * xprev[1] + qprev2[1]), lam, Pphi)
         else:
             ModelErr[k] = 0.0

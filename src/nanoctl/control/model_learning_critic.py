@@ -68,7 +68,7 @@ from nanoctl._jit import kernel
 from nanoctl.errors import ConfigError
 from nanoctl.sim.integrators import rk4_step_into
 
-__all__ = ["ModelLearningCriticConfig", "critic_grid", "critic_tables", "mlc_loop", "run_trial", "N_FEATURES"]
+__all__ = ["ModelLearningCriticConfig", "critic_grid", "critic_tables", "mlc_loop", "rls_step", "run_trial", "N_FEATURES"]
 
 N_FEATURES = 3  # length of phi(x, u)
 
@@ -366,8 +366,9 @@ def _sweep(V, C, ix, tw, G, W, dt, u_max, Q, R, gamma, n_u, ab):
 
 
 @kernel(inline=True)
-def _rls(W, P, phi, y0, y1, lam, Pphi):
-    """Recursive least squares ``W += K (y - W^T phi)^T``, ``K = P phi / (lam + phi^T P phi)`` (Ljung 1999, Sec. 11.2)."""
+def rls_step(W, P, phi, y0, y1, lam, Pphi):
+    """Recursive least squares ``W += K (y - W^T phi)^T``, ``K = P phi / (lam + phi^T P phi)``, ``P`` updated in
+    place with forgetting ``lam`` (Ljung 1999, Sec. 11.2); two outputs ``y = (y0, y1)``, shared by the arm design."""
     n = phi.shape[0]
     den = lam
     for i in range(n):
@@ -444,7 +445,7 @@ def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, G, X, U
             _features_f(th_prev, om_prev, phi)
             phi[2] = u_prev
             ModelErr[k] = abs(om_h - pred_om)
-            _rls(W, P, phi, _wrap(th_h - th_prev) - dt * om_prev, om_h - om_prev, lam, Pphi)
+            rls_step(W, P, phi, _wrap(th_h - th_prev) - dt * om_prev, om_h - om_prev, lam, Pphi)
         else:
             ModelErr[k] = 0.0
         ns = 0
