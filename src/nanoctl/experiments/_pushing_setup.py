@@ -54,6 +54,8 @@ def nn_force_setup(params: PushingParams, rng: np.random.Generator, *, dt: float
                          input_scale=tuple(input_scale))
     state = nn_init(ncfg, rng)
     if band is not None:
+        # hidden layer phi(V^T [x; 1]), Eq. (5.13), paper 3 / Eq. (2.1), paper 1, in NumPy's summation order
+        # (nn.approximator.hidden adds the bias first: the last bits differ, and with them the band gains)
         phi0 = np.tanh(start / np.array(ncfg.input_scale) @ state.V[:-1] + state.V[-1])
         F, kv = band_gains(omega=stage.omega, lam=lam, n_hidden=n_hidden, v_scale=1.0, speed=speed, band=band,
                            feature_power=float(phi0 @ phi0))

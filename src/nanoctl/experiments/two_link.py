@@ -359,14 +359,20 @@ def _band_optimum(cfg: Config, t_s: float, guesses: list[np.ndarray]):
                   uref_fn=two_link_gravity_of_state, max_iter=cfg.optimum_max_iter)
     k_s = int(round(t_s / cfg.dt))
     info: dict[str, Any] = {"settle_by_s": t_s, "weights_tried": []}
-    opt, start = None, guesses or None
-    for wgt in cfg.band_weights:
+
+    def solve(wgt: float, start):
+        """The optimum with the error weight ``wgt`` from ``k_s`` on, recorded in ``info``; (it, max error)."""
         qw = np.ones(n + 1)
         qw[k_s:] = wgt
         cand = ilqr(two_link_dynamics, p, x0, initial_guesses=start, q_weights=qw, **common)
         held = float(np.rad2deg(np.max(np.abs(cand.X[k_s:, :2]))))
         info["weights_tried"].append({"weight": wgt, "max_error_after_deg": held, "converged": cand.converged,
                                       "iterations": cand.iterations})
+        return cand, held
+
+    opt, start = None, guesses or None
+    for wgt in cfg.band_weights:
+        cand, held = solve(wgt, start)
         opt, info["weight"] = cand, wgt
         start = [cand.U]  # continuation: the next, heavier weight starts from this solution
         if held < cfg.settle_band_deg:
@@ -379,12 +385,7 @@ def _band_optimum(cfg: Config, t_s: float, guesses: list[np.ndarray]):
         lo, hi = np.log(tried[-2]["weight"]), np.log(tried[-1]["weight"])
         for _ in range(cfg.band_bisections):
             wgt = float(np.exp(0.5 * (lo + hi)))
-            qw = np.ones(n + 1)
-            qw[k_s:] = wgt
-            cand = ilqr(two_link_dynamics, p, x0, initial_guesses=[opt.U], q_weights=qw, **common)
-            held = float(np.rad2deg(np.max(np.abs(cand.X[k_s:, :2]))))
-            tried.append({"weight": wgt, "max_error_after_deg": held, "converged": cand.converged,
-                          "iterations": cand.iterations})
+            cand, held = solve(wgt, [opt.U])
             if held < cfg.settle_band_deg and cand.converged:
                 opt, info["weight"], hi = cand, wgt, np.log(wgt)
             else:
