@@ -56,8 +56,11 @@ def test_first_run_notice_says_compiling_when_the_cache_is_empty(tmp_path):
     (d / "sim").mkdir()
     (d / "sim" / "x.py").write_text("")  # a folder with no cache index is still cold
     assert _jit.cache_is_cold(d)
-    assert _jit.first_run_notice(d) == (f"compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s "
+    assert _jit.first_run_notice(d) == (f"compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s extra "
                                         f"(later runs load them from {d})")
+    half = round(_jit.COLD_EXTRA_S / 2 / 5) * 5  # two experiments compiling at once (reproduce --jobs 2)
+    assert _jit.first_run_notice(d, lanes=2) == (f"compiling numerical kernels once, about {half} s extra, "
+                                                 f"2 experiments at a time (later runs load them from {d})")
     (d / "sim" / "x.nbi").write_bytes(b"")
     assert not _jit.cache_is_cold(d) and _jit.first_run_notice(d) is None
 
@@ -82,16 +85,42 @@ def test_reproduce_prints_the_notice_once_before_the_first_experiment(tmp_path, 
 
     monkeypatch.setattr(registry, "run_experiment", fake_run)
     monkeypatch.setattr(report, "write_report", lambda out, summaries: (out / "report.md", None))
-    assert main(["reproduce", "pendulum", "two_link", "--quick", "--out", str(tmp_path / "r")]) == 0
+    assert main(["reproduce", "pendulum", "two_link", "--quick", "--jobs", "1", "--out", str(tmp_path / "r")]) == 0
     lines = capsys.readouterr().out.splitlines()
     notes = [ln for ln in lines if "compiling numerical kernels once" in ln]
     if cold:
-        want = f"[nanoctl] compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s (later runs load them from {cache})"
+        want = (f"[nanoctl] compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s extra "
+                f"(later runs load them from {cache})")
         assert notes == [want]
         assert lines.index(notes[0]) < lines.index("running pendulum")
     else:
         assert notes == []
 
+
+
+@pytest.mark.parametrize("cold, names, cores, jobs, want", [
+    (True, ["pendulum", "two_link"], 2, None, 2),  # a first run: both cores compile
+    (True, ["pendulum", "two_link", "pickup"], 8, None, 3),  # no more lanes than experiments
+    (True, ["pendulum"], 2, None, 1),
+    (False, ["pendulum", "two_link"], 2, None, 1),  # warm: the trials' own pools use the cores
+    (False, ["pendulum", "two_link"], 2, 2, 2),  # --jobs decides
+    (True, ["pendulum", "two_link"], 2, 1, 1),
+], ids=["cold", "cold-8-cores", "one-experiment", "warm", "warm-jobs-2", "cold-jobs-1"])
+def test_reproduce_runs_experiments_at_once_only_on_a_first_run(tmp_path, monkeypatch, cold, names, cores, jobs,
+                                                                want):
+    import numba
+
+    from nanoctl.cli.main import _lanes_for
+    from nanoctl.experiments import executor
+
+    cache = tmp_path / "cache"
+    (cache / "sim").mkdir(parents=True)
+    if not cold:
+        (cache / "sim" / "x.nbi").write_bytes(b"")
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(cache))
+    monkeypatch.setattr(executor, "default_workers", lambda: cores)
+    monkeypatch.delenv("NANOCTL_WORKERS", raising=False)
+    assert _lanes_for(jobs, names) == want
 
 
 INLINE_SCRIPT = """

@@ -16,12 +16,12 @@ from nanoctl.experiments.registry import clear_stale, is_interrupt
 SRC = Path(__file__).resolve().parents[2] / "src"
 
 
-def _interrupt(tmp_path: Path, wait_for: str, sig: int, delay: float):
+def _interrupt(tmp_path: Path, wait_for: str, sig: int, delay: float, jobs: int = 1):
     out = tmp_path / "r"
     env = {**os.environ, "PYTHONPATH": str(SRC), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     p = subprocess.Popen([sys.executable, "-u", "-m", "nanoctl", "reproduce", "pendulum", "two_link", "--quick",
-                          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                         cwd=tmp_path)
+                          "--jobs", str(jobs), "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env, cwd=tmp_path)
     seen = []
     try:
         while True:  # wait for the line that marks the point of the run to interrupt
@@ -67,6 +67,24 @@ def test_signal_stops_the_whole_run(tmp_path, wait_for, delay, sig, stopped):
     assert "[nanoctl] report" not in rest and ": ok in" not in rest.split(stopped)[-1]
     report = (out / "report.md").read_text()  # rewritten on the way out, by the main thread or the watchdog
     assert f"## {stopped}:" in report and "interrupted" in report
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_signal_stops_every_lane(tmp_path, sig):
+    # two experiments at once (--jobs 2, what a first run does): the signal reaches this process only (as
+    # SIGTERM from a scheduler does); both lanes stop, each experiment's summary says interrupted, one line
+    rc, took, rest, err, out = _interrupt(tmp_path, "[nanoctl] two_link ...", sig, 0.5, jobs=2)
+    assert rc == 128 + sig, (rc, err)
+    assert took < 2.0, took
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("nanoctl: interrupted") and "Traceback" not in err, err
+    report = (out / "report.md").read_text()
+    for name in ("pendulum", "two_link"):
+        s = json.loads((out / name / "summary.json").read_text())
+        assert s["status"] == "interrupted", (name, s["message"])
+        assert f"## {name}:" in report
+    assert "[nanoctl] report" not in rest
 
 
 def test_keyboard_interrupt_inside_compiled_code_is_recognised():

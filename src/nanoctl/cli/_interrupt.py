@@ -38,6 +38,7 @@ def at_forced_exit(write) -> Iterator[None]:
         _AT_FORCED_EXIT.remove(write)
 
 
+_QUIET_EXIT = {"on": False}  # a lane of `reproduce` (nanoctl.experiments.lanes): its parent prints the one line
 _EXIT_LOCK = threading.Lock()
 _EXITING = {"claimed": False}
 
@@ -53,12 +54,15 @@ def claim_exit() -> bool:
 
 def _force_exit(signum: int) -> None:
     from nanoctl.experiments.executor import terminate_local_workers
+    from nanoctl.experiments.lanes import stop_lanes
     from nanoctl.experiments.registry import write_interrupted_summary
 
     if not claim_exit():
         return
     with contextlib.suppress(Exception):
         terminate_local_workers()  # forked trial workers: stop them, and their hold on our output pipes
+    with contextlib.suppress(Exception):
+        stop_lanes(wait_s=0.6)  # experiments running in lanes: one SIGTERM each, time to record themselves
 
     with contextlib.suppress(Exception):
         write_interrupted_summary()
@@ -66,8 +70,9 @@ def _force_exit(signum: int) -> None:
         with contextlib.suppress(Exception):
             write()
     with contextlib.suppress(Exception):
-        sys.stderr.write(f"nanoctl: interrupted ({'SIGTERM' if signum == signal.SIGTERM else 'Ctrl-C'}); "
-                         "the stopped experiment's summary says status: interrupted\n")
+        if not _QUIET_EXIT["on"]:
+            sys.stderr.write(f"nanoctl: interrupted ({'SIGTERM' if signum == signal.SIGTERM else 'Ctrl-C'}); "
+                             "the stopped experiment's summary says status: interrupted\n")
         sys.stderr.flush()
         sys.stdout.flush()
     os._exit(128 + signum)

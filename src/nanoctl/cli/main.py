@@ -118,7 +118,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from nanoctl._jit import first_run_notice
     from nanoctl.cli._interrupt import at_forced_exit
     from nanoctl.cli._output import check_out_dir, make_out_dir
-    from nanoctl.experiments.registry import Progress, available, is_interrupt, load, resolve_config, run_experiment
+    from nanoctl.experiments.lanes import run_lanes
+    from nanoctl.experiments.registry import (Progress, available, is_interrupt, load, resolve_config, run_experiment,
+                                              write_failed_summary)
     from nanoctl.experiments.report import write_report
 
     names = _unique(args.names) or available()
@@ -129,23 +131,39 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     # unknown names, invalid configurations and what cannot finish fail before anything runs
     cfgs = {n: resolve_config(load(n), quick=args.quick, overrides=args.set, file_data=files.get(n), running=names)
             for n in names}
+    lanes = _lanes_for(args.jobs, names)
     out = check_out_dir(args.out)
     make_out_dir(out)
     progress = Progress(quiet=args.quiet)
     summaries: list[dict] = []
-    notice = first_run_notice()
+    notice = first_run_notice(lanes=lanes)
     if notice:
         progress.log(f"[nanoctl] {notice}")
+
+    def run_one(n: str) -> dict:
+        return run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set, progress=progress,
+                              cfg=cfgs[n])
+
+    def done(n: str, s: dict) -> None:
+        progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
+                     + (f" ({s['message']})" if s["message"] else ""))
+        summaries.append(s)
+        write_report(out, _present_summaries(out, summaries))  # keep what we have after every experiment
+
+    def lost(n: str, message: str) -> dict:
+        s = write_failed_summary(n, out, cfg=cfgs[n], seed=args.seed, quick=args.quick, message=message)
+        done(n, s)
+        return s
+
     try:
         with at_forced_exit(lambda: _write_report_quietly(out, summaries)):  # the watchdog's way out too
-            for n in names:
-                progress.log(f"[nanoctl] {n} ...")
-                s = run_experiment(n, out, quick=args.quick, seed=args.seed, overrides=args.set,
-                                   progress=progress, cfg=cfgs[n])
-                progress.log(f"[nanoctl] {n}: {s['status']} in {s['wall_time_s']:.1f} s"
-                             + (f" ({s['message']})" if s["message"] else ""))
-                summaries.append(s)
-                write_report(out, _present_summaries(out, summaries))  # keep what we have after every experiment
+            if lanes > 1:  # a first run: compile in several processes at once (nanoctl.experiments.lanes)
+                run_lanes(names, run_one, lanes=lanes, on_start=lambda n: progress.log(f"[nanoctl] {n} ..."),
+                          on_done=done, on_lost=lost)
+            else:
+                for n in names:
+                    progress.log(f"[nanoctl] {n} ...")
+                    done(n, run_one(n))
     except BaseException as exc:  # an interrupt may arrive wrapped (numba's compiler, a worker thread)
         if is_interrupt(exc):
             _write_report_quietly(out, summaries)
@@ -157,6 +175,37 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         sys.stderr.write(f"nanoctl: error: experiments failed: {', '.join(failed)} (see their summary.json).\n")
         return 1
     return 0
+
+
+def _lanes_for(jobs: int | None, names: list[str]) -> int:
+    """How many experiments ``reproduce`` runs at once: ``--jobs``, else (auto) as many as there are cores
+    when the compiled-code cache is empty (numba compiles in one process at a time, so a first run in one
+    process leaves the other cores idle), else 1 (the experiments' own trial pools use the cores; measured
+    in docs/architecture.md, "Cold and warm runs")."""
+    import multiprocessing as mp
+
+    from nanoctl._jit import cache_is_cold
+    from nanoctl.experiments.executor import default_workers
+
+    fork = "fork" in mp.get_all_start_methods()
+    if jobs is not None:
+        if jobs > 1 and not fork:
+            raise ConfigError(f"--jobs {jobs} needs processes started by fork (Linux, macOS); use --jobs 1.")
+        return min(jobs, max(1, len(names)))
+    if len(names) < 2 or not fork or os.environ.get("NANOCTL_WORKERS", "").strip() == "1" or not cache_is_cold():
+        return 1
+    return max(1, min(len(names), default_workers()))
+
+
+def _jobs(text: str) -> int:
+    """argparse type of ``--jobs``: a whole number >= 1."""
+    try:
+        v = int(text.strip(), 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
 
 
 def _write_report_quietly(out: Path, summaries: list[dict]) -> None:
@@ -257,6 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a configuration value by dotted key (keys: `nanoctl config NAME`); "
                         "NAME.KEY=VALUE for one experiment only")
+    s.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                   help="experiments run at once, each in its own process (default: as many as there are cores "
+                        "on a first run, which compiles, else 1: the experiments' trials use the cores)")
     s.add_argument("--quiet", action="store_true", help="no progress output")
     s.set_defaults(func=_cmd_reproduce)
 

@@ -53,7 +53,7 @@ from nanoctl.sim.trajectory import provenance
 
 __all__ = ["EXPERIMENTS", "available", "load", "claim", "describe", "run_experiment", "to_jsonable", "Progress",
            "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale",
-           "write_interrupted_summary"]
+           "write_interrupted_summary", "write_failed_summary"]
 
 # name -> module; only those whose module exists are listed (see `available`).
 EXPERIMENTS: dict[str, str] = {
@@ -365,8 +365,7 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
     out = Path(out_root) / name
     clear_stale(out)
     out.mkdir(parents=True, exist_ok=True)
-    meta = {"experiment": name, "title": mod.TITLE, "paper": mod.PAPER, "seed": seed, "quick": quick,
-            "version": __version__, "config": cfg.model_dump(mode="json")}
+    meta = _meta(name, mod, cfg, seed=seed, quick=quick)
     advice = config_notes(name, cfg)
     for note in advice:
         progress.log(f"[nanoctl] note: {note}")
@@ -394,6 +393,22 @@ def run_experiment(name: str, out_root: Path, *, quick: bool = False, seed: int 
             _RUNNING["run"] = None
     meta.update({"status": status, "message": message, "wall_time_s": time.perf_counter() - t0})
     return _write_summary(out, meta, summary, advice)
+
+
+def _meta(name: str, mod: Any, cfg: Any, *, seed: int, quick: bool) -> dict[str, Any]:
+    return {"experiment": name, "title": mod.TITLE, "paper": mod.PAPER, "seed": seed, "quick": quick,
+            "version": __version__, "config": cfg.model_dump(mode="json")}
+
+
+def write_failed_summary(name: str, out_root: Path, *, cfg: Any, seed: int, quick: bool, message: str,
+                         wall_time_s: float = float("nan")) -> dict[str, Any]:
+    """Write ``status = "failed"`` with ``message`` for an experiment whose run ended without a summary of its
+    own (its lane process died: :mod:`nanoctl.experiments.lanes`), and return that summary."""
+    out = Path(out_root) / name
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {**_meta(name, load(name), cfg, seed=seed, quick=quick), "status": "failed", "message": message,
+            "wall_time_s": wall_time_s}
+    return _write_summary(out, meta, {}, config_notes(name, cfg))
 
 
 def _write_summary(out: Path, meta: dict[str, Any], summary: dict[str, Any], advice: list[str]) -> dict[str, Any]:
