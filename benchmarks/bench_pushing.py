@@ -39,12 +39,12 @@ def test_case_compiled(benchmark):
 @pytest.mark.benchmark(group="pushing-closed-loop")
 def test_loop_pure_python_reference(benchmark):
     cfg = _cfg(**{"sim.push_length": 20e-9, "sim.hold_s": 0.0, "control.pre_s": 0.0})
-    orig = pushing.closed_loop
-    pushing.closed_loop = functools.partial(orig, compiled=False)
+    orig = pushing.cases.closed_loop
+    pushing.cases.closed_loop = functools.partial(orig, compiled=False)  # where run_case looks it up
     try:
         res = benchmark.pedantic(pushing.run_case, args=(cfg, "nn_rough"), rounds=1, iterations=1)
     finally:
-        pushing.closed_loop = orig
+        pushing.cases.closed_loop = orig
     assert res["summary"]["n_steps"] == 2000
 
 
@@ -58,12 +58,12 @@ def main(out_dir: Path) -> dict:
     t0 = time.perf_counter()
     pushing.run_case(small, "nn_rough")
     t_small_c = time.perf_counter() - t0
-    orig = pushing.closed_loop
-    pushing.closed_loop = functools.partial(orig, compiled=False)
+    orig = pushing.cases.closed_loop
+    pushing.cases.closed_loop = functools.partial(orig, compiled=False)  # where run_case looks it up
     t0 = time.perf_counter()
     pushing.run_case(small, "nn_rough")
     t_small_p = time.perf_counter() - t0
-    pushing.closed_loop = orig
+    pushing.cases.closed_loop = orig
     dts = [40e-6, 20e-6, 10e-6, 5e-6]
     study = {}
     for name in ("nn_rough", "pd_rough"):

@@ -74,12 +74,12 @@ def test_closed_loop_compiled_matches_pure():
     spec = pushing.case_spec(name)
     ref_run = pushing.run_case(cfg, name)
     # rerun the same loop with the pure-Python kernels on the same inputs
-    orig = pushing.closed_loop
+    orig = pushing.cases.closed_loop
     try:
-        pushing.closed_loop = functools.partial(orig, compiled=False)
+        pushing.cases.closed_loop = functools.partial(orig, compiled=False)  # where run_case looks it up
         pure_run = pushing.run_case(cfg, name)
     finally:
-        pushing.closed_loop = orig
+        pushing.cases.closed_loop = orig
     assert spec["controller"] == "nn"
     np.testing.assert_allclose(pure_run["series"]["s"], ref_run["series"]["s"], rtol=1e-9, atol=1e-20)
 
