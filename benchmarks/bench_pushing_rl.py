@@ -71,9 +71,9 @@ def controller_step_us(reps: int = 5) -> dict[str, float]:
     """Microseconds per controller step (learning included) for both controllers, compiled."""
     cfg, S, Sd, P, Pd = _recorded()
     o = cfg.online
-    acfg = E._ac_config(o, cfg.sim.dt)
+    acfg = E.ac_config(o, cfg.sim.dt)
     st = ac.init(acfg, np.random.default_rng(0))
-    refs = E._ac_refs(P, Pd, o.unit, o.time_unit)
+    refs = E.ac_refs(P, Pd, o.unit, o.time_unit)
     Y, V = S / o.unit, Sd * o.time_unit / o.unit
     args = (acfg.map_params(), acfg.hyper(), acfg.u_bound(), st.Va, st.Vc)
     _ac_steps(*args, st.Wa.copy(), st.Wc.copy(), Y[:10], V[:10], refs[:10], 1)
