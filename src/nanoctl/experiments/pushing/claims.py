@@ -10,7 +10,7 @@ from nanoctl.experiments.registry import claim
 
 
 def check_claims(cfg: Config, cases: dict[str, dict[str, Any]],
-            spread: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+                 spread: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     band = cfg.sim.band_m
     out = []
     g = cases.get

@@ -10,7 +10,7 @@ from nanoctl.experiments.registry import claim
 
 
 def check_claims(cfg: Config, cases: dict[str, dict[str, Any]], mc: dict[str, Any] | None,
-            gains: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+                 gains: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
     out = []
     g = cases.get
     paper_ratio = PAPER_COST["online_rl"] / PAPER_COST["traditional_nn"]
