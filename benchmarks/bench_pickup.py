@@ -61,7 +61,7 @@ def pd_solve_ivp(cfg: pk.Config, seed: int = 0, rtol: float = 1e-10):
         s, v, _ = pd_step(c, s, x, P.D0)
         V[k] = v
         for j in range(sub):  # noise is held per sub-step, so integrate each sub-step interval
-            u = np.array([c[5] * v, W[k * sub + j, 0], W[k * sub + j, 1]])
+            u = np.array([c.head.m_p * v, W[k * sub + j, 0], W[k * sub + j, 1]])
             sol = solve_ivp(lambda t, y: f(t, y, u, p), (0.0, h), x, method="DOP853", rtol=rtol, atol=atol)
             x = sol.y[:, -1]
             nfev += sol.nfev

@@ -90,7 +90,7 @@ def test_robust_validation_and_pure():
     with pytest.raises(ValueError, match="fhat_form"):
         _robust(fhat_form="other")
     cfg = _robust(saturation_test="with_v1")
-    c, s = cfg.as_array(), pickup_robust.init(cfg).as_array()
+    c, s = cfg.gains(), pickup_robust.init(cfg).as_array()
     y = _y(2 * D0, 3e-9, -1e-3, 1e-4)
     a = pickup_robust.step_k(c, s, y, D0)
     b = pure(pickup_robust.step_k)(c, s, y, D0)
@@ -125,7 +125,7 @@ def test_critic_law_learns_r_not_F():
     # (5.41) with a negligible critic (k1 -> 0): held measurement, w1^T phi -> r (a velocity), whatever F is
     cfg = pickup_critic.CriticConfig(k1=1e-9, sample_time=1e-3)
     st = pickup_critic.init(cfg, np.random.default_rng(1))
-    c, s = cfg.as_array(), st.as_array()
+    c, s = cfg.gains(), st.as_array()
     y = _y(D0, 10e-6 + D0, -0.02, 0.0)
     for _ in range(20000):
         s, v, sig = pickup_critic.step_k(c, s, y, D0)
@@ -163,7 +163,7 @@ def test_output_feedback_reads_positions_only():
 
 def test_critic_compiled_matches_pure():
     cfg = pickup_critic.CriticConfig(output_feedback=True)
-    c = cfg.as_array()
+    c = cfg.gains()
     s = pickup_critic.init(cfg, np.random.default_rng(3)).as_array()
     y = _y(D0, 10e-6 + D0, -0.02, 0.0)
     for _ in range(3):
@@ -190,7 +190,7 @@ def test_adaptive_learns_a_constant_F():
     # constructed: e_u' = -k_v e_u + F - F_hat with F = -9.81 (gravity); the law drives F_hat -> F
     cfg = pickup_adaptive.AdaptiveConfig(e_modification=0.0)
     st = pickup_adaptive.init(cfg, np.random.default_rng(2))
-    c, s = cfg.as_array(), st.as_array()
+    c, s = cfg.gains(), st.as_array()
     dt, F = 1e-6, -9.81
     x = np.array([D0 + 2 * R_B + 10e-6, 0.0, D0, 0.0])  # hold X fixed, integrate the r dynamics exactly
     rr = 0.0

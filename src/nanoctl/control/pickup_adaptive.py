@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.control.pickup_gains import AdaptiveGains, PickupGains, pickup_gains
 from nanoctl.control.pickup_pd import check_header, errors_k, signals_k
 from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden, random_input_weights
@@ -79,10 +80,11 @@ class AdaptiveConfig:
         if not self.e_modification >= 0:
             raise ConfigError(f"AdaptiveConfig: `e_modification` must be >= 0, got {self.e_modification}.")
 
-    def as_array(self) -> NDArray[np.float64]:
-        """Header + ``[Gamma, kappa, input_scale, n, v_max]``."""
-        return np.array([self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p,
-                         self.learning_rate, self.e_modification, self.input_scale, self.n_hidden, self.v_max])
+    def gains(self) -> PickupGains:
+        """The named gains of the compiled step: the head and ``adaptive``."""
+        return pickup_gains(self, adaptive=AdaptiveGains(
+            learning_rate=float(self.learning_rate), e_modification=float(self.e_modification),
+            input_scale=float(self.input_scale), n_hidden=int(self.n_hidden), v_max=float(self.v_max)))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -112,31 +114,28 @@ def init(config: AdaptiveConfig, rng: np.random.Generator) -> AdaptiveState:
 @kernel
 def step_k(c, s, y, D0):
     """One step; returns ``(s_new, v, [r, F_hat, e_u, |w|])``."""
-    dt = c[0]
-    Lam = c[1]
-    kv = c[2]
-    n = int(c[9])
-    vmax = c[10]
+    h, g = c.head, c.adaptive
+    n = g.n_hidden
     V = np.ascontiguousarray(s[1 + n:1 + 4 * n]).reshape((3, n))
     w = s[1:1 + n]
-    D2, D2d, e, r = errors_k(c, y, D0)
+    D2, D2d, e, r = errors_k(h, y, D0)
     X = np.empty(2)
-    X[0] = y[0] / c[8]
-    X[1] = D2 / c[8]
+    X[0] = y[0] / g.input_scale
+    X[1] = D2 / g.input_scale
     phi = hidden(V, X)
     Fh = np.dot(w, phi)
-    tau = -Fh - Lam * D2d - kv * r  # as Eq. (5.30), paper 1
-    v = min(max(tau, -vmax), vmax)  # as Eq. (5.20), paper 1
+    tau = -Fh - h.Lambda * D2d - h.kv * r  # as Eq. (5.30), paper 1
+    v = min(max(tau, -g.v_max), g.v_max)  # as Eq. (5.20), paper 1
     e_u = r - s[0]  # as Eq. (5.22), paper 1
-    a = np.exp(-kv * dt)
+    a = np.exp(-h.kv * h.dt)
     s_new = s.copy()
-    s_new[0] = a * s[0] + (1.0 - a) / kv * (v - tau) if kv > 0.0 else s[0] + dt * (v - tau)  # as (5.21)
-    s_new[1:1 + n] = w + dt * c[6] * (phi * e_u - c[7] * abs(e_u) * w)  # e-modification law, [1]
+    s_new[0] = a * s[0] + (1.0 - a) / h.kv * (v - tau) if h.kv > 0.0 else s[0] + h.dt * (v - tau)  # as (5.21)
+    s_new[1:1 + n] = w + h.dt * g.learning_rate * (phi * e_u - g.e_modification * abs(e_u) * w)  # e-modification law, [1]
     return s_new, v, signals_k(r, Fh, e_u, np.sqrt(np.dot(w, w)))
 
 
 def step(config: AdaptiveConfig, state: AdaptiveState, y: NDArray[np.float64], r: float) -> tuple[AdaptiveState, float, dict[str, float]]:
     """One control step; ``r`` is the reference gap ``D_0`` [m]; returns ``v`` [m/s^2]."""
-    s, v, sig = step_k(config.as_array(), state.as_array(), np.asarray(y, dtype=float), float(r))
+    s, v, sig = step_k(config.gains(), state.as_array(), np.asarray(y, dtype=float), float(r))
     return (AdaptiveState.from_array(s, config.n_hidden), float(v),
             {"r": float(sig[0]), "F_hat": float(sig[1]), "e_u": float(sig[2]), "norm_w": float(sig[3])})

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.control.pickup_gains import CriticGains, PickupGains, pickup_gains
 from nanoctl.control.pickup_pd import (
     FilteredErrorHeader,
     check_header,
@@ -57,8 +58,6 @@ from nanoctl.observers.high_gain import HighGainObserver, observer_step
 
 __all__ = ["CriticConfig", "CriticState", "init", "step", "step_k", "gain_conditions"]
 
-_NQ = 10  # length of the observer parameter vector
-_C0 = 13 + _NQ  # first index after the parameters
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -84,12 +83,13 @@ class CriticConfig(FilteredErrorHeader):
                 raise ConfigError(f"CriticConfig: `{name}` must be > 0, got {getattr(self, name)}.")
         gain_conditions(self, warn=True, stacklevel=4)
 
-    def as_array(self) -> NDArray[np.float64]:
-        """Header + ``[k1, action_rate, critic_rate, input_scale, n1, n2, output_feedback]`` + observer q."""
-        head = [self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p, self.k1,
-                self.action_rate, self.critic_rate, self.input_scale, self.n_action, self.n_critic,
-                1.0 if self.output_feedback else 0.0]
-        return np.concatenate([np.array(head), self.observer.as_array()])
+    def gains(self) -> PickupGains:
+        """The named gains of the compiled step: the head and ``critic`` (with the observer's ``q``)."""
+        return pickup_gains(self, critic=CriticGains(
+            k1=float(self.k1), action_rate=float(self.action_rate), critic_rate=float(self.critic_rate),
+            input_scale=float(self.input_scale), n_action=int(self.n_action), n_critic=int(self.n_critic),
+            output_feedback=bool(self.output_feedback),
+            observer=np.ascontiguousarray(self.observer.as_array(), dtype=float)))
 
 
 def gain_conditions(config: CriticConfig, *, warn: bool = True, stacklevel: int = 2) -> dict[str, bool]:
@@ -157,37 +157,30 @@ def init(config: CriticConfig, rng: np.random.Generator) -> CriticState:
 @kernel
 def step_k(c, s, y, D0):
     """One step of (5.29)-(5.30), (5.41)-(5.42) (or (5.57)-(5.60)); returns ``(s_new, v, sig)``."""
-    dt = c[0]
-    Lam = c[1]
-    kv = c[2]
-    R_b = c[3]
-    k1 = c[6]
-    n1 = int(c[10])
-    n2 = int(c[11])
-    of = c[12] != 0.0
-    q = c[13:13 + 10]
+    h, g = c.head, c.critic
+    n1, n2 = g.n_action, g.n_critic
     i = 1 + n1 + n2
     V1 = np.ascontiguousarray(s[i + 5:i + 5 + 3 * n1]).reshape((3, n1))
     V2 = np.ascontiguousarray(s[i + 5 + 3 * n1:i + 5 + 3 * n1 + 2 * n2]).reshape((2, n2))
     s_new = s.copy()
     xh = s[i:i + 4].copy()
-    if of:
+    if g.output_feedback:
         if s[i + 4] == 0.0:
             xh[0] = y[0]
             xh[1] = 0.0
             xh[2] = y[2]
             xh[3] = 0.0
             s_new[i + 4] = 1.0
-        D2 = xh[0] - xh[2] - 2.0 * R_b  # Sec. V.D, paper 1: D_2_hat = x1 - x3 - 2 R_b
+        D2 = xh[0] - xh[2] - 2.0 * h.R_b  # Sec. V.D, paper 1: D_2_hat = x1 - x3 - 2 R_b
         D2d = xh[1] - xh[3]  # Sec. V.D, paper 1
-        r = D2d + Lam * (D2 - D0)  # Sec. V.D, paper 1: r_hat
+        r = D2d + h.Lambda * (D2 - D0)  # Sec. V.D, paper 1: r_hat
         Yp = xh[0]
     else:
-        D2, D2d, e, r = errors_k(c, y, D0)
+        D2, D2d, e, r = errors_k(h, y, D0)
         Yp = y[0]
     X = np.empty(2)
-    X[0] = Yp / c[9]
-    X[1] = D2 / c[9]
+    X[0] = Yp / g.input_scale
+    X[1] = D2 / g.input_scale
     w1 = s[1:1 + n1]
     w2 = s[1 + n1:i]
     phi = hidden(V1, X)
@@ -196,17 +189,17 @@ def step_k(c, s, y, D0):
     zz[0] = s[0]
     sig_c = hidden(V2, zz)
     R = np.dot(w2, sig_c)  # Eq. (5.38), paper 1
-    v = -Fh - Lam * D2d - kv * r  # Eq. (5.30), paper 1 / (5.58)
-    s_new[1:1 + n1] = w1 + dt * c[7] * phi * (r - Fh + k1 * R)  # Eq. (5.41), paper 1 / (5.59)
-    s_new[1 + n1:i] = w2 - dt * c[8] * sig_c * (r + R)  # Eq. (5.42), paper 1 / (5.60)
-    s_new[0] = s[0] + dt * r * r  # Eq. (5.37), paper 1: z = int r^2
-    if of:
-        s_new[i:i + 4] = observer_step(xh, y[0], y[2], v, q, dt)  # Eq. (5.57), paper 1
+    v = -Fh - h.Lambda * D2d - h.kv * r  # Eq. (5.30), paper 1 / (5.58)
+    s_new[1:1 + n1] = w1 + h.dt * g.action_rate * phi * (r - Fh + g.k1 * R)  # Eq. (5.41), paper 1 / (5.59)
+    s_new[1 + n1:i] = w2 - h.dt * g.critic_rate * sig_c * (r + R)  # Eq. (5.42), paper 1 / (5.60)
+    s_new[0] = s[0] + h.dt * r * r  # Eq. (5.37), paper 1: z = int r^2
+    if g.output_feedback:
+        s_new[i:i + 4] = observer_step(xh, y[0], y[2], v, g.observer, h.dt)  # Eq. (5.57), paper 1
     return s_new, v, signals_k(r, Fh, R, np.sqrt(np.dot(w1, w1)))
 
 
 def step(config: CriticConfig, state: CriticState, y: NDArray[np.float64], r: float) -> tuple[CriticState, float, dict[str, float]]:
     """One control step; ``r`` is the reference gap ``D_0`` [m]; returns ``v`` [m/s^2]."""
-    s, v, sig = step_k(config.as_array(), state.as_array(), np.asarray(y, dtype=float), float(r))
+    s, v, sig = step_k(config.gains(), state.as_array(), np.asarray(y, dtype=float), float(r))
     new = CriticState.from_array(s, config.n_action, config.n_critic)
     return new, float(v), {"r": float(sig[0]), "F_hat": float(sig[1]), "R": float(sig[2]), "norm_w1": float(sig[3])}

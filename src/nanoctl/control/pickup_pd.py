@@ -9,10 +9,9 @@ has the same shape (STYLE.md Sec. 3): a frozen ``Config``, a frozen ``State``,
 ``init(config, rng) -> State`` and ``step(config, state, y, r) -> (State, v, signals)``
 where ``y = [Y_p, Y_p_dot, D_1, D_1_dot]`` (measured) and ``r`` is the reference
 gap ``D_0`` [m]. The arithmetic is a numba kernel ``step_k(c, s, y, D0) -> (s, v,
-sig)`` on flat float arrays (``Config.as_array()``, ``State.as_array()``) so the
+sig)`` on the named gains ``c`` (``Config.gains()``, a :class:`~nanoctl.control.pickup_gains.PickupGains`:
+the shared ``c.head`` and the controller's own section) and a flat state (``State.as_array()``), so the
 closed loop of :mod:`nanoctl.experiments.pickup` runs compiled; ``step`` wraps it.
-
-Header of every controller parameter vector ``c``: ``[dt, Lambda, k_v, R_b, theta, m_p]``.
 
 Symbols: ``e``, ``r`` (filtered error, m/s), ``Lambda`` [1/s], ``k_v`` [1/s], ``v`` [m/s^2].
 """
@@ -25,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.control.pickup_gains import PickupGains, pickup_gains
 from nanoctl.errors import ConfigError
 from nanoctl.numerics.small import vec4
 
@@ -35,13 +35,14 @@ SIGNALS = ("r", "e", "aux1", "aux2")  # per-controller meaning in each module's 
 
 
 @kernel
-def errors_k(c, y, D0):
-    """``(D_2, D_2_dot, e, r)`` from the measurement: Eqs. (4.3), (5.5), (5.6), (5.8), paper 1."""
-    cth = np.cos(c[4])
-    D2 = (y[0] - y[2] - c[3]) / cth - c[3]  # Eq. (4.3), paper 1
+def errors_k(h, y, D0):
+    """``(D_2, D_2_dot, e, r)`` from the measurement and the head gains ``h``: Eqs. (4.3), (5.5), (5.6), (5.8),
+    paper 1."""
+    cth = np.cos(h.theta)
+    D2 = (y[0] - y[2] - h.R_b) / cth - h.R_b  # Eq. (4.3), paper 1
     D2d = (y[1] - y[3]) / cth  # Eq. (5.2), paper 1
     e = D2 - D0  # Eq. (5.5), paper 1
-    r = D2d + c[1] * e  # Eq. (5.8), paper 1
+    r = D2d + h.Lambda * e  # Eq. (5.8), paper 1
     return D2, D2d, e, r
 
 
@@ -76,9 +77,9 @@ class PDConfig(FilteredErrorHeader):
     def __post_init__(self) -> None:
         check_header(self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p, "PDConfig")
 
-    def as_array(self) -> NDArray[np.float64]:
-        """``[dt, Lambda, k_v, R_b, theta, m_p]``."""
-        return np.array([self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p])
+    def gains(self) -> PickupGains:
+        """The named gains of the compiled step (the head only)."""
+        return pickup_gains(self)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -96,8 +97,8 @@ signals_k = vec4  # the four diagnostic signals of a pick-up controller step (SI
 @kernel
 def step_k(c, s, y, D0):
     """PD step: ``v = -Lambda D_2_dot - k_v r`` (Sec. VI, paper 1). Signals ``[r, e, 0, 0]``."""
-    D2, D2d, e, r = errors_k(c, y, D0)
-    v = -c[1] * D2d - c[2] * r  # Sec. VI, paper 1: PD on the filtered tracking error
+    D2, D2d, e, r = errors_k(c.head, y, D0)
+    v = -c.head.Lambda * D2d - c.head.kv * r  # Sec. VI, paper 1: PD on the filtered tracking error
     return s.copy(), v, signals_k(r, e, 0.0, 0.0)
 
 
@@ -108,5 +109,5 @@ def init(config: PDConfig, rng: np.random.Generator | None = None) -> PDState:
 
 def step(config: PDConfig, state: PDState, y: NDArray[np.float64], r: float) -> tuple[PDState, float, dict[str, float]]:
     """One control step; ``r`` is the reference gap ``D_0`` [m]; returns ``v`` [m/s^2]."""
-    _, v, sig = step_k(config.as_array(), state.as_array(), np.asarray(y, dtype=float), float(r))
+    _, v, sig = step_k(config.gains(), state.as_array(), np.asarray(y, dtype=float), float(r))
     return state, float(v), {"r": float(sig[0]), "e": float(sig[1])}

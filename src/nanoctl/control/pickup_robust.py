@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
+from nanoctl.control.pickup_gains import PickupGains, RobustGains, pickup_gains
 from nanoctl.control.pickup_pd import (
     FilteredErrorHeader,
     check_header,
@@ -107,12 +108,13 @@ class RobustConfig(FilteredErrorHeader):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"RobustConfig: `{name}` must be one of {allowed}, got {getattr(self, name)!r}.")
 
-    def as_array(self) -> NDArray[np.float64]:
-        """Header + ``[m_b, A_bs, A_bp, v_max, beta, bound_ratio, form, v1_sign(+1/-1), sat_test]``."""
-        return np.array([self.sample_time, self.Lambda, self.kv, self.R_b, self.theta, self.m_p,
-                         self.m_b, self.hamaker_bs, self.hamaker_bp, self.v_max, self.beta, self.bound_ratio,
-                         FHAT_FORMS.index(self.fhat_form), 1.0 if self.v1_sign == "proof" else -1.0,
-                         SATURATION_TESTS.index(self.saturation_test)])
+    def gains(self) -> PickupGains:
+        """The named gains of the compiled step: the head and ``robust``."""
+        return pickup_gains(self, robust=RobustGains(
+            m_b=float(self.m_b), A_bs=float(self.hamaker_bs), A_bp=float(self.hamaker_bp), v_max=float(self.v_max),
+            beta=float(self.beta), bound_ratio=float(self.bound_ratio), fhat_form=FHAT_FORMS.index(self.fhat_form),
+            v1_sign=1.0 if self.v1_sign == "proof" else -1.0,
+            saturation_test=SATURATION_TESTS.index(self.saturation_test)))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -130,38 +132,32 @@ class RobustState:
 @kernel
 def step_k(c, s, y, D0):
     """One robust-controller step; returns ``(s_new, v, [r, e_u, v_1, F_hat])``."""
-    dt = c[0]
-    Lam = c[1]
-    kv = c[2]
-    vmax = c[9]
-    beta = c[10]
-    D2, D2d, e, r = errors_k(c, y, D0)
-    Fh = f_hat_k(int(c[12]), y[2], D2, c[7], c[8], c[3], c[6], D0)
-    FM = abs(Fh) * c[11]  # Sec. VI, paper 1: F_M = F_hat / 10 (Deviation: |F_hat|)
-    tau0 = -Fh - Lam * D2d - kv * r  # Eq. (5.15), paper 1, without v_1
+    h, g = c.head, c.robust
+    D2, D2d, e, r = errors_k(h, y, D0)
+    Fh = f_hat_k(g.fhat_form, y[2], D2, g.A_bs, g.A_bp, h.R_b, g.m_b, D0)
+    FM = abs(Fh) * g.bound_ratio  # Sec. VI, paper 1: F_M = F_hat / 10 (Deviation: |F_hat|)
+    tau0 = -Fh - h.Lambda * D2d - h.kv * r  # Eq. (5.15), paper 1, without v_1
     e_u = r - s[0]  # Eq. (5.22), paper 1
-    if abs(e_u) >= beta:
+    if abs(e_u) >= g.beta:
         v1 = -e_u * FM / abs(e_u)  # Eq. (5.24), paper 1, |e_u| >= beta
     else:
-        v1 = -e_u * FM / beta  # Eq. (5.24), paper 1, |e_u| < beta
-    sgn = c[13]
-    test = int(c[14])
-    if test == 0:
+        v1 = -e_u * FM / g.beta  # Eq. (5.24), paper 1, |e_u| < beta
+    if g.saturation_test == 0:
         tsat = abs(tau0)
-    elif test == 1:
+    elif g.saturation_test == 1:
         tsat = abs(s[1])
     else:
-        tsat = abs(tau0 + sgn * v1)
-    if tsat > vmax:
+        tsat = abs(tau0 + g.v1_sign * v1)
+    if tsat > g.v_max:
         v1 = 0.0  # Eq. (5.24), paper 1, saturated case
-    tau = tau0 + sgn * v1  # Eq. (5.15), paper 1 (sign: Notes)
-    v = min(max(tau, -vmax), vmax)  # Eq. (5.20), paper 1
+    tau = tau0 + g.v1_sign * v1  # Eq. (5.15), paper 1 (sign: Notes)
+    v = min(max(tau, -g.v_max), g.v_max)  # Eq. (5.20), paper 1
     du = v - tau
-    a = np.exp(-kv * dt)
-    if kv > 0.0:
-        ed = a * s[0] + (1.0 - a) / kv * du  # Eq. (5.21), paper 1, exact over the held sample
+    a = np.exp(-h.kv * h.dt)
+    if h.kv > 0.0:
+        ed = a * s[0] + (1.0 - a) / h.kv * du  # Eq. (5.21), paper 1, exact over the held sample
     else:
-        ed = s[0] + dt * du
+        ed = s[0] + h.dt * du
     s_new = np.empty(2)
     s_new[0] = ed
     s_new[1] = tau
@@ -175,7 +171,7 @@ def init(config: RobustConfig, rng: np.random.Generator | None = None) -> Robust
 
 def step(config: RobustConfig, state: RobustState, y: NDArray[np.float64], r: float) -> tuple[RobustState, float, dict[str, float]]:
     """One control step; ``r`` is the reference gap ``D_0`` [m]; returns ``v`` [m/s^2]."""
-    s, v, sig = step_k(config.as_array(), state.as_array(), np.asarray(y, dtype=float), float(r))
+    s, v, sig = step_k(config.gains(), state.as_array(), np.asarray(y, dtype=float), float(r))
     return (RobustState(e_delta=float(s[0]), tau_prev=float(s[1])), float(v),
             {"r": float(sig[0]), "e_u": float(sig[1]), "v1": float(sig[2]), "F_hat": float(sig[3])})
 

@@ -238,7 +238,7 @@ def controller(cfg: Config, name: str, rng: np.random.Generator):
         st = pickup_adaptive.init(conf, rng)
     else:
         raise ConfigError(f"unknown pick-up controller {name!r}; one of {sorted(CONTROLLER_IDS)}.")
-    return CONTROLLER_IDS[name], conf, conf.as_array(), st.as_array()
+    return CONTROLLER_IDS[name], conf, conf.gains(), st.as_array()
 
 
 # ------------------------------------------------------------------ the compiled loop
@@ -275,7 +275,7 @@ def closed_loop(kind, c, s0, p, x0, W, Rho, dt, substeps, n):
     for k in range(n):
         y = x + Rho[k]
         s, v, sig = _ctrl(kind, c, s, y, D0)
-        u[0] = c[5] * v  # Eq. (5.13), paper 1: F_ext = m_p v
+        u[0] = c.head.m_p * v  # Eq. (5.13), paper 1: F_ext = m_p v
         nk = np.zeros(2)
         for j in range(substeps):
             u[1] = W[k * substeps + j, 0]
@@ -340,7 +340,7 @@ def simulate(cfg: Config, name: str, *, seed: int) -> tuple[Trajectory, dict[str
     Vs = np.append(V[:m], V[m - 1])  # control on the sample grid (held value at the end point)
     D2 = np.array([gap(xk, p) for xk in X])
     D1 = X[:, 2]
-    F_ext = c[5] * Vs
+    F_ext = c.head.m_p * Vs
     Ncp = np.append(NC[:m, 0], NC[m - 1, 0])
     sig = np.vstack([SIG[:m], SIG[m - 1:m]])
     traj = Trajectory(
