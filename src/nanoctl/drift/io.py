@@ -10,9 +10,14 @@ Formats (by file name ending):
   ``Aspect Ratio``) and the acquisition time (``\\Date``) are read from the file's text header.
 - ``.sxm`` (Nanonis STM): ``pySPM.SXM``, channel ``Z``; pixel size from the scan range, time from
   ``REC_DATE``/``REC_TIME``.
-- ``.gwy`` (Gwyddion, channel ``Height``), ``.ibw`` (Asylum/Igor, ``HeightTracee``), ``.jpk`` (JPK TIFF,
-  ``height_trace``), ``.stp`` / ``.top`` (WSxM / Nanotec, one channel), ``.topostats`` (HDF5, key ``image``):
-  AFMReader's loaders; square pixels of its nm-per-pixel scale, no frame time.
+- ``.gwy`` (Gwyddion, channel ``Height``), ``.stp`` / ``.top`` (WSxM / Nanotec, one channel), ``.topostats``
+  (HDF5, key ``image``): AFMReader's loaders; square pixels of its nm-per-pixel scale, no frame time.
+- ``.ibw`` (Asylum/Igor binary wave, ``HeightTracee``) and ``.jpk`` (JPK TIFF, ``height_trace``): AFMReader's
+  loaders for the image; AFMReader returns one scale (``SlowScanSize`` over the wave's first dimension, which
+  is the fast axis, for ``.ibw``; the fast axis only for ``.jpk``), so the ``(y, x)`` pixel size is read from
+  the metadata itself: the wave note's ``SlowScanSize`` and ``FastScanSize`` over the rows and columns of the
+  image (``.ibw``), the first page's Grid-vLength/Grid-jLength and Grid-uLength/Grid-iLength tags (``.jpk``).
+  No frame time.
 - ``.tif``/``.tiff`` (single or multi-page): ``tifffile.imread``; ``.npy``: a stack ``(frames, rows, columns)``
   or one frame. No metadata and one channel: ``--channel`` is refused.
 
@@ -139,10 +144,26 @@ _TIFF_MAGIC = (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+")
 _HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 
 
+_JPK_GRID_TAGS = {32834, 32835, 32838, 32839}  # Grid-uLength, -vLength, -iLength, -jLength (AFMReader's jpk tags)
+
+
+def _first_ifd_tags(path: Path, head: bytes) -> set[int]:
+    """The tag codes of a classic TIFF's first image file directory (empty if it cannot be read; BigTIFF: all JPK)."""
+    if head[2:4] in (b"+\x00", b"\x00+"):  # BigTIFF: no JPK instrument writes it; leave the check to the reader
+        return set(_JPK_GRID_TAGS)
+    order = "little" if head[:2] == b"II" else "big"
+    with open(path, "rb") as fh:
+        fh.seek(int.from_bytes(head[4:8], order))
+        count = int.from_bytes(fh.read(2), order)
+        entries = fh.read(12 * min(count, 4096))
+    return {int.from_bytes(entries[i:i + 2], order) for i in range(0, len(entries) - 11, 12)}
+
+
 def _sniff(path: Path, kind: str) -> None:
     """Refuse a file whose content is not what its extension says, before any third-party parser sees it.
 
-    Magic bytes where the format has them (TIFF, HDF5, Gwyddion, NumPy, Nanonis); otherwise the structure of
+    Magic bytes where the format has them (TIFF, HDF5, Gwyddion, NumPy, Nanonis; a ``.jpk`` is a TIFF whose
+    first directory holds the JPK grid tags that AFMReader reads the scan size from); otherwise the structure of
     the first bytes: the ``.asd`` file version, the Igor binary-wave version, the ``Image header size`` line
     of ``.stp``/``.top``, and a Bruker text header that starts with ``\\*File list`` and ends with
     ``\\*File list end`` (pySPM loops for ever on a Bruker header without its end line).
@@ -156,8 +177,10 @@ def _sniff(path: Path, kind: str) -> None:
     ok = True
     if kind in ("h5-jpk", "topostats"):
         ok = head.startswith(_HDF5_MAGIC)
-    elif kind in ("tif", "jpk"):
+    elif kind == "tif":
         ok = head[:4] in _TIFF_MAGIC
+    elif kind == "jpk":
+        ok = head[:4] in _TIFF_MAGIC and _JPK_GRID_TAGS <= _first_ifd_tags(path, head)
     elif kind == "gwy":
         ok = head.startswith(b"GWYP")
     elif kind == "npy":
@@ -166,9 +189,9 @@ def _sniff(path: Path, kind: str) -> None:
         ok = head.startswith(b":NANONIS_VERSION:")
     elif kind == "asd":
         ok = len(head) >= 200 and int.from_bytes(head[:4], "little") in (0, 1)  # file version 0 or 1
-    elif kind == "ibw":
-        ok = len(head) >= 64 and (int.from_bytes(head[:2], "little") in (1, 2, 3, 5)
-                                  or int.from_bytes(head[:2], "big") in (1, 2, 3, 5))
+    elif kind == "ibw":  # the wave versions igor2 reads (TN003; 7 is 5 with a long wave name, Igor Pro 8)
+        ok = len(head) >= 64 and (int.from_bytes(head[:2], "little") in (1, 2, 3, 5, 7)
+                                  or int.from_bytes(head[:2], "big") in (1, 2, 3, 5, 7))
     elif kind in ("stp", "top"):
         ok = b"Image header size:" in head[:150]
     elif kind == "spm":
@@ -225,8 +248,14 @@ def _parse(path: Path, kind: str, channel: str | None) -> tuple:
         load = getattr(mod, f"load_{kind}")
         img, nm_px = load(path) if kind in ("stp", "top") else load(path, channel=ch)
         arr = np.asarray(img)
-        px = (float(nm_px) * 1e-9, float(nm_px) * 1e-9)
-        notes.append(f"square pixels of AFMReader's .{kind} scale")
+        px = (_ibw_pixel(path, arr.shape) if kind == "ibw" else _jpk_pixel(path, arr.shape) if kind == "jpk"
+              else None)
+        if px is not None:
+            notes.append("pixel size from the wave note's SlowScanSize and FastScanSize" if kind == "ibw" else
+                         "pixel size from the Grid-u/v/i/jLength tags")
+        else:
+            px = (float(nm_px) * 1e-9, float(nm_px) * 1e-9)
+            notes.append(f"square pixels of AFMReader's .{kind} scale")
     elif kind == "topostats":
         from AFMReader.topostats import load_topostats
 
@@ -258,7 +287,48 @@ def _parse(path: Path, kind: str, channel: str | None) -> tuple:
     return np.asarray(arr), px, t, ch, unit, notes
 
 
+def _ibw_pixel(path: Path, shape: tuple[int, int]) -> tuple[float, float] | None:
+    """``(SlowScanSize / rows, FastScanSize / columns)`` [m] from an Asylum wave note (None without both keys).
+
+    AFMReader 0.0.7 returns ``SlowScanSize`` over the wave's first dimension, which in Igor is the fast axis
+    (AFMReader transposes it to columns): right only for square scans of square pixels.
+    """
+    from igor2 import binarywave
+
+    note = bytes(binarywave.load(path)["wave"]["note"]).decode("latin-1", errors="replace")
+    keys = dict(line.split(":", 1) for line in note.replace("\n", "\r").split("\r") if ":" in line)
+    try:
+        slow, fast = float(keys["SlowScanSize"]), float(keys["FastScanSize"])
+    except (KeyError, ValueError):
+        return None
+    return (slow / shape[0], fast / shape[1]) if slow > 0 and fast > 0 else None
+
+
+def _jpk_pixel(path: Path, shape: tuple[int, int]) -> tuple[float, float] | None:
+    """``(Grid-vLength / Grid-jLength, Grid-uLength / Grid-iLength)`` [m] of the first page, where they fit the image.
+
+    AFMReader 0.0.7 returns the fast-axis (u / i) scale only.
+    """
+    import tifffile
+
+    with tifffile.TiffFile(path) as tif:
+        tags = tif.pages[0].tags
+        u, v, i, j = (tags[c].value for c in (32834, 32835, 32838, 32839))
+    if (int(j), int(i)) != tuple(shape) or not (u > 0 and v > 0):
+        return None
+    return (float(v) / int(j), float(u) / int(i))
+
+
 def _child(conn, path: Path, kind: str, channel: str | None) -> None:  # pragma: no cover - runs in the child
+    import os
+    import sys
+
+    # The readers log to stderr (tifffile's warnings on a damaged TIFF, igor2 printing the whole data buffer it
+    # could not reshape): silence the child so that a bad file gives the caller's one error line only.
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.dup2(null, 2)
+    sys.stdout = sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - lives as long as the child
     try:
         conn.send(("ok", _parse(path, kind, channel)))
     except InputError as exc:
@@ -319,9 +389,15 @@ def _preload(kind: str) -> None:
         pass
 
 
+_WHY_CHARS = 400  # a reader's message is cut here: some quote the file's bytes
+
+
 def _fail(path: Path, kind: str, channel: str | None, why: str):
+    why = " ".join(why.split())
+    if len(why) > _WHY_CHARS:
+        why = why[:_WHY_CHARS] + f"... ({len(why)} characters)"
     raise InputError(f"{path}: cannot read as {kind} (channel {channel or DEFAULT_CHANNELS.get(kind, 'default')}): "
-                     f"{why}".replace("\n", " "))
+                     f"{why}")
 
 
 def read_file(path: str | Path, *, channel: str | None = None, timeout_s: float | None = None
