@@ -27,6 +27,7 @@ CONTROLLER_NAMES = (
     "pendulum:output_feedback_as_printed", "pendulum:lqr", "pendulum:zero_control",
     "two_link:state_feedback_tracking", "two_link:output_feedback_tracking", "two_link:state_feedback_as_printed",
     "two_link:output_feedback_as_printed", "two_link:pd_gravity", "two_link:lqr",
+    "pickup:pd", "pickup:robust", "pickup:critic", "pickup:critic_hgo", "pickup:adaptive",
 )
 #: the experiments' working designs (model-learning critics) that run in their own compiled loop
 _OWN_LOOP = {"pendulum:state_feedback", "pendulum:output_feedback", "two_link:state_feedback",
@@ -105,11 +106,16 @@ def make_controller(name: str, **settings: Any):
                           f"nanoctl.simulate; paper 5's adaptive critic closes the loop as '{name}_tracking' "
                           f"(the previous working variant) or '{exp}:{ctrl}_as_printed'.")
     if name not in CONTROLLER_NAMES:
-        if exp in ("pickup", "pushing", "pushing_rl", "drift") or ctrl.startswith("optimum"):
+        if exp in ("pushing", "pushing_rl", "drift") or ctrl.startswith("optimum"):
             raise ConfigError(f"make_controller: '{name}' runs only inside its experiment (`nanoctl reproduce "
                               f"{exp}` / `nanoctl simulate`), not through nanoctl.simulate; closable by name: "
                               f"{list(CONTROLLER_NAMES)}.")
         raise ConfigError(f"make_controller: unknown controller '{name}'; one of {list(CONTROLLER_NAMES)}.")
+    if exp == "pickup":
+        from nanoctl.control.pickup_step import PickupController
+        from nanoctl.experiments import pickup
+
+        return PickupController(name=ctrl, config=pickup.controller_config(validate(pickup.Config, settings), ctrl))
     from nanoctl.control.protocol import LinearFeedback
     from nanoctl.experiments import _paper5
 

@@ -160,8 +160,11 @@ def test_every_named_controller_closes_the_loop(name):
     exp = name.split(":")[0]
     plant = nanoctl.make_plant(exp)
     ctrl = nanoctl.make_controller(name)
-    dt = 0.05 if exp == "pendulum" else 1e-3
-    x0 = np.array([0.2, 0.0]) if exp == "pendulum" else np.deg2rad([10.0, 10.0, 0.0, 0.0])
+    dt = {"pendulum": 0.05, "two_link": 1e-3, "pickup": 1e-6}[exp]
+    if exp == "pickup":
+        x0 = plant.params.initial_state()
+    else:
+        x0 = np.array([0.2, 0.0]) if exp == "pendulum" else np.deg2rad([10.0, 10.0, 0.0, 0.0])
     traj = nanoctl.simulate(plant, ctrl, x0=x0, n_steps=20, dt=dt, rng=np.random.default_rng(0))
     assert traj["x"].shape == (20, plant.n_states) and np.all(np.isfinite(traj["u"]))
 
@@ -186,7 +189,7 @@ def test_bad_controllers_are_config_errors(bad, match):
     (lambda: nanoctl.make_plant("rocket"), "unknown plant 'rocket'"),
     (lambda: nanoctl.make_controller("lqr"), "experiment:controller"),
     (lambda: nanoctl.make_controller("pendulum:lqr", dtt=0.1), "unknown configuration key 'dtt'"),
-    (lambda: nanoctl.make_controller("pickup:pd"), "runs only inside its experiment"),
+    (lambda: nanoctl.make_controller("pushing:pd"), "runs only inside its experiment"),
     (lambda: nanoctl.simulate(nanoctl.make_plant("pendulum"), np.zeros((1, 2)), x0=np.zeros(3), n_steps=2,
                               dt=0.1), "`x0` must have shape \\(2,\\)"),
     (lambda: nanoctl.simulate(nanoctl.make_plant("pendulum"), np.zeros((1, 2)), x0=np.zeros(2), n_steps=2,

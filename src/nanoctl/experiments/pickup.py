@@ -24,10 +24,7 @@ from pydantic import Field
 from nanoctl._jit import kernel
 from nanoctl.config import StrictModel, apply_overrides, validate
 from nanoctl.control import pickup_adaptive, pickup_critic, pickup_pd, pickup_robust
-from nanoctl.control.pickup_adaptive import step_k as adaptive_step
-from nanoctl.control.pickup_critic import step_k as critic_step
-from nanoctl.control.pickup_pd import step_k as pd_step
-from nanoctl.control.pickup_robust import step_k as robust_step
+from nanoctl.control.pickup_step import CONTROLLER_IDS, MODULES, pickup_step
 from nanoctl.errors import ConfigError
 from nanoctl.experiments.registry import claim, describe
 from nanoctl.observers.high_gain import HighGainObserver
@@ -44,7 +41,6 @@ from nanoctl.sim.trajectory import Trajectory
 
 NAME = "pickup"
 TITLE, PAPER, PLANTS, CONTROLLERS = describe(NAME)  # from catalog.toml
-CONTROLLER_IDS = {"pd": 0, "robust": 1, "critic": 2, "critic_hgo": 2, "adaptive": 3}
 PAPER_TABLE1 = {"pd": 539.45, "robust": 231.63, "critic": 168.75}
 COST_UNITS = {
     "si": "e [m], v = F_ext/m_p [m/s^2], t [s]",
@@ -206,20 +202,18 @@ def plant_params(cfg: Config) -> PickupParams:
                         contact_stiffness=pc.contact_stiffness, contact_damping_ratio=pc.contact_damping_ratio)
 
 
-def controller(cfg: Config, name: str, rng: np.random.Generator):
-    """``(kind_id, config, c, s0)`` for the named controller."""
+def controller_config(cfg: Config, name: str):
+    """The configuration (``PDConfig``, ``RobustConfig``, ``CriticConfig``, ``AdaptiveConfig``) of controller ``name``."""
     pc = cfg.plant
     common = dict(sample_time=cfg.sim.sample_time, R_b=pc.R_b, theta=pc.theta, m_p=pc.m_p)
     if name == "pd":
         conf = pickup_pd.PDConfig(Lambda=cfg.pd.Lambda, kv=cfg.pd.kv, **common)
-        st = pickup_pd.init(conf, rng)
     elif name == "robust":
         r = cfg.robust
         conf = pickup_robust.RobustConfig(Lambda=r.Lambda, kv=r.kv, m_b=pc.m_b, hamaker_bs=cfg.env.hamaker_bs,
                                           hamaker_bp=cfg.env.hamaker_bp, v_max=r.v_max, beta=r.beta,
                                           bound_ratio=r.bound_ratio, fhat_form=r.fhat_form, v1_sign=r.v1_sign,
                                           saturation_test=r.saturation_test, **common)
-        st = pickup_robust.init(conf, rng)
     elif name in ("critic", "critic_hgo"):
         c = cfg.critic
         obs = HighGainObserver(eps1=cfg.hgo.eps1, eps2=cfg.hgo.eps2, hamaker_bp=cfg.env.hamaker_bp,
@@ -229,30 +223,24 @@ def controller(cfg: Config, name: str, rng: np.random.Generator):
                                           n_critic=c.n_critic, action_rate=c.action_rate,
                                           critic_rate=c.critic_rate, input_scale=c.input_scale,
                                           output_feedback=(name == "critic_hgo"), observer=obs, **common)
-        st = pickup_critic.init(conf, rng)
     elif name == "adaptive":
         a = cfg.adaptive
         conf = pickup_adaptive.AdaptiveConfig(Lambda=a.Lambda, kv=a.kv, learning_rate=a.learning_rate,
                                               e_modification=a.e_modification, input_scale=a.input_scale,
                                               v_max=a.v_max, **common)
-        st = pickup_adaptive.init(conf, rng)
     else:
         raise ConfigError(f"unknown pick-up controller {name!r}; one of {sorted(CONTROLLER_IDS)}.")
+    return conf
+
+
+def controller(cfg: Config, name: str, rng: np.random.Generator):
+    """``(kind_id, config, c, s0)`` for the named controller (its random input weights drawn from ``rng``)."""
+    conf = controller_config(cfg, name)
+    st = MODULES[name].init(conf, rng)
     return CONTROLLER_IDS[name], conf, conf.gains(), st.as_array()
 
 
 # ------------------------------------------------------------------ the compiled loop
-@kernel(inline=True)  # merged into the loop: no separately optimised copy of all four controllers (cold start)
-def _ctrl(kind, c, s, y, D0):
-    if kind == 0:
-        return pd_step(c, s, y, D0)
-    if kind == 1:
-        return robust_step(c, s, y, D0)
-    if kind == 2:
-        return critic_step(c, s, y, D0)
-    return adaptive_step(c, s, y, D0)
-
-
 @kernel
 def closed_loop(kind, c, s0, p, x0, W, Rho, dt, substeps, n):
     """Run ``n`` samples of plant + controller; returns ``(X, V, SIG, NC, n_done)``.
@@ -274,7 +262,7 @@ def closed_loop(kind, c, s0, p, x0, W, Rho, dt, substeps, n):
     u = np.zeros(3)
     for k in range(n):
         y = x + Rho[k]
-        s, v, sig = _ctrl(kind, c, s, y, D0)
+        s, v, sig = pickup_step(kind, c, s, y, D0)
         u[0] = c.head.m_p * v  # Eq. (5.13), paper 1: F_ext = m_p v
         nk = np.zeros(2)
         for j in range(substeps):
