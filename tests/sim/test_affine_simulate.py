@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from nanoctl.control.adaptive_critic import AdaptiveCriticConfig
-from nanoctl.errors import ConfigError
+from nanoctl.errors import ConfigError, DivergenceError
 from nanoctl.plants.pendulum import make_pendulum
 from nanoctl.plants.two_link import make_two_link
 from nanoctl.sim.affine_loop import simulate
@@ -29,6 +29,10 @@ def test_simulate_reports_divergence_with_step():
                   rng=np.random.default_rng(0), disturbance=UniformNoise(bound=0.02), x_bound=1e3)
     assert tr.status == "diverged" and "at step" in tr.message
     assert tr.t.shape[0] < 300
+    with pytest.raises(DivergenceError, match=rf"at step \d+ \(kept: {tr.t.shape[0]} samples"):
+        tr.raise_if_diverged()  # for a script that must not go on with a diverged run
+    assert simulate(make_pendulum(), CFG, x0=np.array([np.pi, 0.0]), n_steps=5,
+                    rng=np.random.default_rng(0)).raise_if_diverged().status == "ok"
 
 
 def test_simulate_rejects_mismatched_plant():

@@ -58,6 +58,19 @@ class Trajectory:
     def __getitem__(self, name: str) -> NDArray[np.float64]:
         return self.signals[name]
 
+    def raise_if_diverged(self) -> "Trajectory":
+        """This trajectory, or :class:`~nanoctl.errors.DivergenceError` with its message when the run diverged.
+
+        ``simulate`` keeps what a diverged run had (``status = "diverged"``) rather than raising; a script
+        that must not go on with a diverged run writes ``simulate(...).raise_if_diverged()``.
+        """
+        if self.status == "diverged":
+            from nanoctl.errors import DivergenceError
+
+            raise DivergenceError(f"the run diverged: {self.message or 'non-finite or out-of-bound state'} "
+                                  f"(kept: {len(self.t)} samples up to t = {self.t[-1] if len(self.t) else 0:.4g} s).")
+        return self
+
     def to_dataset(self):
         """As an ``xarray.Dataset`` with CF-1.10 attributes and the run's provenance.
 
