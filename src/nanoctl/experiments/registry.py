@@ -1,6 +1,7 @@
 """The catalogue of experiments, and how one is run and written.
 
-An experiment is a module ``nanoctl.experiments.<name>`` that defines
+An experiment is a module (or package) ``nanoctl.experiments.<name>``, listed by its ``[name]`` table in
+``catalog.toml``, that defines
 
 - ``NAME``, and ``TITLE``, ``PAPER`` (e.g. ``"paper 5"``), ``PLANTS`` and ``CONTROLLERS`` (dicts
   name -> one-line description, for ``nanoctl list``) from its entry in ``catalog.toml``
@@ -55,15 +56,12 @@ __all__ = ["EXPERIMENTS", "available", "load", "claim", "describe", "run_experim
            "resolve_config", "overrides_for", "check_budget", "config_notes", "is_interrupt", "interrupt_requested", "clear_stale",
            "write_interrupted_summary", "write_failed_summary"]
 
-# name -> module; only those whose module exists are listed (see `available`).
-EXPERIMENTS: dict[str, str] = {
-    "pickup": "nanoctl.experiments.pickup",  # paper 1
-    "drift": "nanoctl.experiments.drift",  # paper 2
-    "pushing": "nanoctl.experiments.pushing",  # paper 3
-    "pushing_rl": "nanoctl.experiments.pushing_rl",  # paper 4
-    "pendulum": "nanoctl.experiments.pendulum",  # paper 5
-    "two_link": "nanoctl.experiments.two_link",  # paper 5
-}
+_CATALOG = Path(__file__).with_name("catalog.toml")
+
+# name -> module, one per `[name]` table of catalog.toml, in its (paper) order: adding an experiment adds no
+# line here; only those whose module exists are listed (see `available`).
+EXPERIMENTS: dict[str, str] = {name: f"nanoctl.experiments.{name}"
+                               for name in tomllib.loads(_CATALOG.read_text(encoding="utf-8"))}
 
 
 def available() -> list[str]:
@@ -79,9 +77,6 @@ def load(name: str) -> ModuleType:
         raise ConfigError(f"unknown experiment {name!r}{suggest(str(name), available())}; "
                           f"available: {', '.join(available())}.")
     return importlib.import_module(EXPERIMENTS[name])
-
-
-_CATALOG = Path(__file__).with_name("catalog.toml")
 
 
 def describe(name: str) -> tuple[str, str, dict[str, str], dict[str, str]]:

@@ -43,7 +43,7 @@ from nanoctl.experiments.two_link.claims import NEAR_OPTIMAL_RATIO, OBSERVER_TOL
 from nanoctl.experiments.two_link.config import (ABLATION_MODEL_LEARNING, NAME, PRINTED, QUICK, WORKING,
                                                  ArmModelLearningSettings, Config)
 from nanoctl.experiments.two_link.figures import notes, tables, write_outputs
-from nanoctl.experiments.two_link.optimum import band_optimum, compare_with_optimum
+from nanoctl.experiments.two_link.yardstick import band_optimum, compare_with_optimum
 from nanoctl.experiments.two_link.score import (THEOREMS_DO_NOT_APPLY, gain_conditions, learned_model,
                                                 summarize_trials, trial_metrics, velocity_error)
 from nanoctl.experiments.two_link.setup import lqr_gain_of, model_learning_config
