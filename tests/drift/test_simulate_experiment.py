@@ -53,3 +53,16 @@ def test_experiment_quick(tmp_path):
     assert not [r for r in est_rows for x in r if isinstance(x, float) and not np.isfinite(x)]
     assert any(r[1] == "ours_height" and r[-1] == "-" for r in est_rows)
     json.loads((tmp_path / "drift" / "summary.json").read_text())
+
+
+def test_drift_experiment_finds_the_real_data_beside_the_repository(monkeypatch):
+    # the experiment's default folder is <repo>/../shared/data/afm (the module sits four folders below the repo)
+    from pathlib import Path
+
+    from nanoctl.experiments.drift.config import RealCfg
+    from nanoctl.experiments.drift.real import _data_dir
+
+    monkeypatch.delenv("NANOCTL_AFM_DATA", raising=False)
+    repo = Path(__file__).resolve().parents[2]
+    assert _data_dir(RealCfg()) == repo.parent / "shared" / "data" / "afm"
+    assert _data_dir(RealCfg(data_dir="/x/y")) == Path("/x/y")
