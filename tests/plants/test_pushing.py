@@ -9,7 +9,7 @@ from nanoctl._jit import pure
 from nanoctl.physics.contact import contact_forces_k
 from nanoctl.plants.piezo_stage import PiezoStageParams, stage_dynamics, stage_frequency_response, \
     stage_transfer_functions
-from nanoctl.plants.pushing import P_CONTACT, PushingParams, detect_events, make_pushing_params, \
+from nanoctl.plants.pushing import PushingParams, detect_events, make_pushing_params, \
     push_particle_k, pushing_dynamics, pushing_step_k
 from nanoctl.plants.substrate import Substrate, surface_estimate_k, surface_height_k
 from nanoctl.sim.integrators import rk4_zoh
@@ -157,8 +157,7 @@ def test_static_equilibrium_in_contact_is_kept():
     x = np.concatenate([s0, np.zeros(3)])
     d = pushing_dynamics(0.0, x, u, pv)
     np.testing.assert_allclose(d, 0.0, atol=1e-9)
-    pv2 = pv.copy()
-    pv2[P_CONTACT] = 0.0
+    pv2 = pv._replace(contact=0.0)  # the loads off: the bare stage
     d2 = pushing_dynamics(0.0, x, u, pv2)
     np.testing.assert_allclose(d2, stage_dynamics(0.0, x, u, PiezoStageParams().as_array()), rtol=1e-12)
 

@@ -12,7 +12,7 @@ from nanoctl.control import adaptive_critic as ac
 from nanoctl.control.nn_force import NNForceConfig
 from nanoctl.control.nn_force import init as nn_init
 from nanoctl.physics.contact import ContactParams
-from nanoctl.plants.pushing import P_D, make_pushing_params, pushing_step_k
+from nanoctl.plants.pushing import make_pushing_params, pushing_step_k
 from nanoctl.plants.substrate import Substrate
 from nanoctl.sim.pushing_rl_loop import run_pushing_nn_loop, run_pushing_rl_loop
 
@@ -97,7 +97,7 @@ def test_rl_loop_is_the_paper5_controller_step(setup):
         np.testing.assert_allclose(u * UNIT, out["U"][j], rtol=1e-12, atol=1e-24)
         assert sig["J_hat"] == pytest.approx(out["J"][j], rel=1e-12, abs=1e-30)
         x, P, o, d = pushing_step_k(x, P, u * UNIT - S["dist"][j], q, DT, 1, S["sub"].modes, S["sc"][j + 1].copy())
-        q[P_D] = d
+        q = q._replace(d=d)  # the indentation is the plant's state from sample to sample
     np.testing.assert_allclose(x, out["X"][n], rtol=1e-12, atol=1e-24)
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "PUSHING_P_D",
     "pendulum_params",
     "pendulum_step",
     "pickup_gap",
@@ -98,8 +97,9 @@ def pickup_gap_rate(x: np.ndarray, p: np.ndarray) -> float:
     return float(gap_rate(x, p))
 
 
-def pushing_params_vector(params) -> np.ndarray:
-    """The pushing plant's kernel parameter vector of a :class:`~nanoctl.plants.pushing.PushingParams`."""
+def pushing_params_vector(params):
+    """The pushing plant's kernel record (:class:`~nanoctl.plants.pushing.PushingLoad`) of a
+    :class:`~nanoctl.plants.pushing.PushingParams`."""
     return params.as_array()
 
 
@@ -109,11 +109,3 @@ def pushing_step(x, P, u, q, dt, substeps, modes, sc):
 
     return pushing_step_k(x, P, u, q, dt, substeps, modes, sc)
 
-
-def _pushing_p_d() -> int:
-    from nanoctl.plants.pushing import P_D
-
-    return int(P_D)
-
-
-PUSHING_P_D = _pushing_p_d()  # slot of the indentation d in the pushing plant's parameter vector

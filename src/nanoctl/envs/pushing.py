@@ -118,8 +118,7 @@ class AFMPushingEnv(ExperimentEnv, experiment="pushing_rl", divergence_penalty=1
             x0[:3] = self.ref["pos"][0]
         self._x = np.asarray(x0, dtype=float).copy()
         self._k = 0
-        self._q = self._p.copy()
-        self._q[plant.PUSHING_P_D] = self.params.indentation0
+        self._q = self._p._replace(d=float(self.params.indentation0))
         self._P = (self.P0 if self.n_pre == 0 else _FAR).copy()
         self._out = np.zeros(8)
         self._tau = np.zeros(3)
@@ -159,7 +158,7 @@ class AFMPushingEnv(ExperimentEnv, experiment="pushing_rl", divergence_penalty=1
         k = self._k
         if k == self.n_pre:  # the push starts: the particle touches the tip at A (as the experiment's 2nd phase)
             self._P = self.P0.copy()
-            self._q[plant.PUSHING_P_D] = self.params.indentation0
+            self._q = self._q._replace(d=float(self.params.indentation0))
         tau = self.ref["pos"][k] + self.drive_range * a
         self._tau = tau
         o = self.cfg.online
@@ -177,7 +176,7 @@ class AFMPushingEnv(ExperimentEnv, experiment="pushing_rl", divergence_penalty=1
         u = tau - self.disturbance[k]  # Eq. (4.9), paper 3: the stage sees tau - d
         x, P, out, d = plant.pushing_step(self._x, self._P, u, self._q, self.dt, self.cfg.sim.substeps,
                                           self.substrate.modes, sc_next.copy())
-        self._q[plant.PUSHING_P_D] = d
+        self._q = self._q._replace(d=float(d))
         self._x, self._P, self._out = x, P, out
         self._k = k + 1
         if k >= self.n_pre:

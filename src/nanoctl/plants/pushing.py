@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,16 +68,41 @@ from nanoctl.plants.piezo_stage import PiezoStageParams
 from nanoctl.plants.substrate import surface_height_k
 
 __all__ = [
-    "PushingParams", "make_pushing_params", "pushing_dynamics", "pushing_step_k", "push_particle_k",
-    "detect_events", "OUT_NAMES", "STATE_NAMES", "STATE_UNITS", "make_pushing",
+    "PushingParams", "PushingKernelParams", "PushingLoad", "make_pushing_params", "pushing_dynamics",
+    "pushing_step_k", "push_particle_k", "detect_events", "OUT_NAMES", "STATE_NAMES", "STATE_UNITS",
+    "make_pushing",
 ]
 
-# parameter vector layout (static part, then the per-sample slots)
-P_W, P_Q = 0, 3
-P_KSTAGE, P_COSG, P_SING, P_HSET, P_RP, P_APS, P_MU, P_ALPHA, P_KZ, P_FCAP = range(6, 16)
-P_WADH, P_MOD, P_JKRP, P_MUTP = range(16, 20)
-P_CONTACT, P_ZSUB, P_D, P_GAPTOL = range(20, 24)
-N_P = 24
+
+class PushingKernelParams(NamedTuple):
+    """The fixed parameters of the pushing plant as its compiled kernels read them (by name)."""
+
+    omega: NDArray[np.float64]  # (3,) [rad/s] stage natural frequencies, Eq. (4.9), paper 3
+    quality: NDArray[np.float64]  # (3,) [-] stage quality factors
+    k_stage: float  # [N/m] force-to-displacement of the loads (Deviation: see the module Notes)
+    cos_gamma: float  # [-] pushing direction, Eq. (4.9), paper 3
+    sin_gamma: float
+    h_set: float  # [m] tip parking height, Eq. (4.8), paper 3
+    R_p: float  # [m] particle radius
+    A_ps: float  # [N] particle-substrate adhesion
+    mu_ps: float  # [-] particle-substrate friction
+    alpha: float  # [rad] cantilever angle
+    k_z: float  # [N/m] cantilever normal stiffness
+    force_cap: float  # [N] cap on jammed forces
+    work_of_adhesion: float  # [J/m^2], JKR (4.1), paper 3
+    modulus: float  # [Pa] reduced modulus, JKR (4.1)
+    jkr_printed: bool  # (4.1) as printed (True) or the JKR law (False)
+    mu_tp: float  # [-] tip-particle friction (the push rule)
+    gap_tolerance: float  # [m] gap above which contact counts as lost
+
+
+class PushingLoad(NamedTuple):
+    """What :func:`pushing_dynamics` reads: the fixed parameters and the contact held over one sample."""
+
+    k: PushingKernelParams
+    contact: float  # 1 while the tip touches the particle (the loads act), else 0
+    z_sub: float  # [m] substrate height under the particle
+    d: float  # [m] JKR indentation (4.1), paper 3: the plant's state from sample to sample
 
 STATE_NAMES = ("x_s", "y_s", "z_s", "vx_s", "vy_s", "vz_s")
 STATE_UNITS = ("m", "m", "m", "m/s", "m/s", "m/s")
@@ -121,19 +147,22 @@ class PushingParams:
         """Pushing angle on the mean surface at ``z_s = 0`` [rad], Eq. (4.8), paper 3."""
         return math.asin((self.h_set + self.indentation0) / self.contact.radius_particle)
 
-    def as_array(self) -> NDArray[np.float64]:
-        """The float vector :func:`pushing_dynamics` reads (see the ``P_*`` layout)."""
+    def kernel_params(self) -> PushingKernelParams:
+        """The fixed parameters as the compiled kernels read them."""
         c = self.contact
-        p = np.zeros(N_P)
-        p[P_W:P_W + 3] = self.stage.omega
-        p[P_Q:P_Q + 3] = self.stage.quality
-        p[P_KSTAGE] = self.stage.k_stage
-        p[P_COSG], p[P_SING] = math.cos(self.gamma), math.sin(self.gamma)
-        p[P_HSET], p[P_RP], p[P_APS], p[P_MU] = self.h_set, c.radius_particle, self.adhesion, c.mu_ps
-        p[P_ALPHA], p[P_KZ], p[P_FCAP] = c.alpha, c.k_z, self.force_cap
-        p[P_WADH], p[P_MOD], p[P_JKRP], p[P_MUTP] = c.work_of_adhesion, c.modulus, float(c.jkr_printed), c.mu_tp
-        p[P_CONTACT], p[P_ZSUB], p[P_D], p[P_GAPTOL] = 1.0, 0.0, self.indentation0, self.gap_tolerance
-        return p
+        return PushingKernelParams(
+            omega=np.ascontiguousarray(self.stage.omega, dtype=float), quality=np.ascontiguousarray(
+                self.stage.quality, dtype=float), k_stage=float(self.stage.k_stage), cos_gamma=math.cos(self.gamma),
+            sin_gamma=math.sin(self.gamma), h_set=float(self.h_set), R_p=float(c.radius_particle),
+            A_ps=float(self.adhesion), mu_ps=float(c.mu_ps), alpha=float(c.alpha), k_z=float(c.k_z),
+            force_cap=float(self.force_cap), work_of_adhesion=float(c.work_of_adhesion), modulus=float(c.modulus),
+            jkr_printed=bool(c.jkr_printed), mu_tp=float(c.mu_tp), gap_tolerance=float(self.gap_tolerance))
+
+    def as_array(self) -> PushingLoad:
+        """What :func:`pushing_dynamics` and :func:`pushing_step_k` read: the fixed parameters with the contact
+        on at the mean surface and the nominal indentation (the plant's set-up, as ``nanoctl.simulate`` uses it).
+        """
+        return PushingLoad(k=self.kernel_params(), contact=1.0, z_sub=0.0, d=float(self.indentation0))
 
 
 def _deflection_at(beta: float, contact: ContactParams, adhesion: float) -> tuple[float, float]:
@@ -204,28 +233,29 @@ def make_pushing_params(*, stage: PiezoStageParams | None = None, contact: Conta
 def pushing_dynamics(t, x, u, p):
     """``d/dt [s, s']`` of the loaded stage, Eq. (4.9) / (5.2), paper 3.
 
-    ``u = tau - d`` (3,) [m]; the loads act while ``p[P_CONTACT] = 1`` at the surface height
-    ``p[P_ZSUB]`` and indentation ``p[P_D]`` held over the step.
+    ``u = tau - d`` (3,) [m]; ``p`` a :class:`PushingLoad`: the loads act while ``p.contact = 1`` at the
+    surface height ``p.z_sub`` and indentation ``p.d`` held over the step.
     """
+    k = p.k
     L0 = 0.0
     L2 = 0.0
-    if p[P_CONTACT] > 0.5:
+    if p.contact > 0.5:
         beta, F_ps, F_tp, f_ps, f_tp, F_z, zeta = contact_forces_k(
-            x[2], p[P_ZSUB], p[P_D], p[P_HSET], p[P_RP], p[P_APS], p[P_MU], p[P_ALPHA], p[P_KZ])
+            x[2], p.z_sub, p.d, k.h_set, k.R_p, k.A_ps, k.mu_ps, k.alpha, k.k_z)
         if not math.isnan(beta):
-            cap = p[P_FCAP]
+            cap = k.force_cap
             # Deviation: (4.9) adds forces [N] to metres; divided by k_stage (1 N/m = as printed, SI)
-            L0 = min(f_ps, cap) / p[P_KSTAGE]
-            L2 = (min(F_ps, cap) - p[P_APS]) / p[P_KSTAGE]
+            L0 = min(f_ps, cap) / k.k_stage
+            L2 = (min(F_ps, cap) - k.A_ps) / k.k_stage
     dx = np.empty(6)
     for i in range(3):
-        w = p[P_W + i]
-        q = p[P_Q + i]
+        w = k.omega[i]
+        q = k.quality[i]
         load = L2
         if i == 0:
-            load = p[P_COSG] * L0  # Eq. (4.9), paper 3: cos(gamma) f_ps
+            load = k.cos_gamma * L0  # Eq. (4.9), paper 3: cos(gamma) f_ps
         elif i == 1:
-            load = p[P_SING] * L0  # Eq. (4.9), paper 3: sin(gamma) f_ps
+            load = k.sin_gamma * L0  # Eq. (4.9), paper 3: sin(gamma) f_ps
         dx[i] = x[3 + i]
         dx[3 + i] = w * w * (u[i] - x[i] - load) - (w / q) * x[3 + i]  # Eq. (4.9), paper 3
     return dx
@@ -270,20 +300,21 @@ def pushing_step_k(x, P, u, p, dt, substeps, modes, sc):
     """One sample of the pushing plant.
 
     Parameters (all arrays float64): ``x`` (6,) stage state; ``P`` (2,) particle centre in the sample
-    frame [m]; ``u`` (3,) input ``tau - d`` held over the sample [m]; ``p`` from
-    :meth:`PushingParams.as_array` (its per-sample slots are read, not written); ``dt`` [s];
+    frame [m]; ``u`` (3,) input ``tau - d`` held over the sample [m]; ``p`` a :class:`PushingLoad`
+    (:meth:`PushingParams.as_array`) whose ``d`` is the indentation now (its contact and surface height are
+    set here for the sample); ``dt`` [s];
     ``substeps`` RK4 steps per sample; ``modes`` substrate modes; ``sc`` (2,) drift ``s_c`` at the end
     of the sample [m] (Eq. (6.1), paper 3).
 
     Returns ``(x_new, P_new, out, d_new)`` with ``out`` the values named by ``OUT_NAMES`` at the new
     state (the measurement the controller sees next) and ``d_new`` the updated indentation.
     """
-    R = p[P_RP]
-    q = p.copy()
+    k = p.k
+    R = k.R_p
     z_sub = surface_height_k(modes, P[0], P[1])
     # contact now?  (tip inside or on the contact circle at the current height)
     beta0, F_ps0, F_tp0, f_ps0, f_tp0, F_z0, zeta0 = contact_forces_k(
-        x[2], z_sub, p[P_D], p[P_HSET], R, p[P_APS], p[P_MU], p[P_ALPHA], p[P_KZ])
+        x[2], z_sub, p.d, k.h_set, R, k.A_ps, k.mu_ps, k.alpha, k.k_z)
     Ps = np.empty(2)
     Ps[0] = P[0] + sc[0]
     Ps[1] = P[1] + sc[1]
@@ -291,40 +322,39 @@ def pushing_step_k(x, P, u, p, dt, substeps, modes, sc):
     if not math.isnan(beta0):
         rx = Ps[0] - x[0]
         ry = Ps[1] - x[1]
-        if math.sqrt(rx * rx + ry * ry) <= R * math.cos(beta0) + p[P_GAPTOL]:
+        if math.sqrt(rx * rx + ry * ry) <= R * math.cos(beta0) + k.gap_tolerance:
             touching = 1.0
-    q[P_CONTACT] = touching
-    q[P_ZSUB] = z_sub
+    q = PushingLoad(k, touching, z_sub, p.d)  # the contact held over this sample
     x_new = _rk4_pushing(0.0, x, u, q, dt, substeps)  # zero-order hold over the sample (nanoctl.numerics)
     # particle kinematics at the new tip position
     beta1, F_ps1, F_tp1, f_ps1, f_tp1, F_z1, zeta1 = contact_forces_k(
-        x_new[2], z_sub, p[P_D], p[P_HSET], R, p[P_APS], p[P_MU], p[P_ALPHA], p[P_KZ])
+        x_new[2], z_sub, p.d, k.h_set, R, k.A_ps, k.mu_ps, k.alpha, k.k_z)
     gap = math.inf
     Pn = P.copy()
     if not math.isnan(beta1):
-        Ps_new, gap = push_particle_k(x[:2].copy(), x_new[:2].copy(), Ps, R * math.cos(beta1), p[P_MUTP])
+        Ps_new, gap = push_particle_k(x[:2].copy(), x_new[:2].copy(), Ps, R * math.cos(beta1), k.mu_tp)
         Pn[0] = Ps_new[0] - sc[0]
         Pn[1] = Ps_new[1] - sc[1]
     out = np.zeros(8)
-    contact = (not math.isnan(beta1)) and gap <= p[P_GAPTOL]  # engaged within the adhesion range
-    d_new = p[P_D]
+    contact = (not math.isnan(beta1)) and gap <= k.gap_tolerance  # engaged within the adhesion range
+    d_new = p.d
     z_sub_new = surface_height_k(modes, Pn[0], Pn[1])
     out[2] = beta1
     out[3] = gap
     out[5] = z_sub_new
     if contact:
         b, F_ps, F_tp, f_ps, f_tp, F_z, zeta = contact_forces_k(
-            x_new[2], z_sub_new, p[P_D], p[P_HSET], R, p[P_APS], p[P_MU], p[P_ALPHA], p[P_KZ])
-        cap = p[P_FCAP]
+            x_new[2], z_sub_new, p.d, k.h_set, R, k.A_ps, k.mu_ps, k.alpha, k.k_z)
+        cap = k.force_cap
         F_ps = min(F_ps, cap)
         F_tp = min(F_tp, cap)
-        zeta = min(zeta, cap / p[P_KZ])
+        zeta = min(zeta, cap / k.k_z)
         out[0] = zeta
         out[1] = F_tp
         out[2] = b
         out[4] = 1.0
         out[7] = F_ps
-        a_new, dd = jkr_contact_k(F_ps, R, p[P_WADH], p[P_MOD], p[P_JKRP] > 0.5)  # Eq. (4.1), paper 3
+        a_new, dd = jkr_contact_k(F_ps, R, k.work_of_adhesion, k.modulus, k.jkr_printed)  # Eq. (4.1), paper 3
         if not math.isnan(dd):
             d_new = dd
     out[6] = d_new
@@ -387,8 +417,8 @@ def detect_events(t: NDArray[np.float64], gap: NDArray[np.float64], F_tp: NDArra
 def make_pushing(params: PushingParams | None = None) -> Plant:
     """The loaded piezo stage of the pushing plant as a :class:`~nanoctl.plants.base.Plant`, Eq. (4.9), paper 3.
 
-    ``dynamics`` is :func:`pushing_dynamics` with the contact flag, surface height and indentation of the
-    parameter vector as given (contact on at the nominal set-up); the particle, the substrate and the drift
+    ``dynamics`` is :func:`pushing_dynamics` with the contact flag, surface height and indentation of
+    :meth:`PushingParams.as_array` (contact on at the nominal set-up); the particle, the substrate and the drift
     are advanced by :func:`pushing_step_k`.
     """
     return Plant(name="afm_pushing", params=params or make_pushing_params(), dynamics=pushing_dynamics,

@@ -46,10 +46,10 @@ from nanoctl._jit import kernel, pure
 from nanoctl.control.adaptive_critic import ac_act_and_learn, ac_features
 from nanoctl.control.nn_force import nn_force_control_k, nn_force_update_k
 from nanoctl.control.pushing_pd import pd_control_k
-from nanoctl.plants.pushing import P_D as P_D_INDEX  # slot of the indentation d in the plant vector
+from nanoctl.plants.pushing import PushingLoad
 from nanoctl.plants.pushing import pushing_step_k
 
-__all__ = ["run_pushing_rl_loop", "run_pushing_force_loop", "run_pushing_nn_loop", "P_D_INDEX"]
+__all__ = ["run_pushing_rl_loop", "run_pushing_force_loop", "run_pushing_nn_loop"]
 
 
 @kernel
@@ -62,11 +62,11 @@ def _finite_within(x, bound):
 
 @kernel(inline=True)
 def _start(x0, P0, d0, p, X, PP):
-    """Working copies of the stage state, the particle and the plant vector (indentation ``d0``); row 0 recorded."""
+    """Working copies of the stage state and the particle, the plant's load record with indentation ``d0``; row 0
+    recorded."""
     x = x0.copy()
     P = P0.copy()
-    q = p.copy()
-    q[P_D_INDEX] = d0
+    q = PushingLoad(p.k, p.contact, p.z_sub, d0)
     X[0] = x
     PP[0] = P
     return x, P, q
@@ -74,13 +74,12 @@ def _start(x0, P0, d0, p, X, PP):
 
 @kernel(inline=True)
 def _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT):
-    """One sample of the pushing plant from sample k: the indentation kept in ``q``, row k + 1 recorded."""
+    """One sample of the pushing plant from sample k: the new indentation in the returned ``q``, row k + 1 recorded."""
     x, P, out, dnew = pushing_step_k(x, P, uin, q, dt, substeps, modes, sc[k + 1].copy())
-    q[P_D_INDEX] = dnew
     X[k + 1] = x
     PP[k + 1] = P
     OUT[k + 1] = out
-    return x, P
+    return x, P, PushingLoad(q.k, q.contact, q.z_sub, dnew)
 
 
 @kernel
@@ -90,7 +89,7 @@ def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, d
     """Run the pushing plant under the online adaptive critic for ``refs.shape[0]`` samples.
 
     Parameters (float64 arrays unless said): ``x0`` (6,) stage state [m, m/s]; ``P0`` (2,) particle
-    centre, sample frame [m]; ``d0`` initial indentation [m]; ``p`` plant vector
+    centre, sample frame [m]; ``d0`` initial indentation [m]; ``p`` the plant's load record
     (:meth:`PushingParams.as_array`); ``modes`` substrate modes; ``dt`` [s]; ``substeps`` RK4 steps per
     sample; ``refs`` (n, 12) reference in controller units (module docstring); ``unit`` [m] and ``tunit``
     [s] the controller's length and time units (velocities in ``unit / tunit``); ``dist`` (n, 3) input
@@ -124,7 +123,7 @@ def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, d
             U[k, i] = u[i] * unit
             uin[i] = u[i] * unit - dist[k, i]  # Eq. (4), paper 4 / (4.9), paper 3: the stage sees tau - d
             En[k, i] = e_n[i] * unit
-        x, P = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
+        x, P, q = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
         Jrec[k] = J
         Rrec[k] = r
         Ec[k] = ec
@@ -173,7 +172,7 @@ def run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist
             U[k, i] = tau[i]
             uin[i] = tau[i] - dist[k, i]  # Eq. (5.2), paper 3: ... + d = tau
             En[k, i] = r[i] / lam[i]  # r = e' + Lambda e, Eq. (5.1), paper 3; r / Lambda = e_n
-        x, P = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
+        x, P, q = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
         zeta = OUT[k + 1, 0]
         Norms[k, 0] = math.sqrt(np.sum(W * W))
         if not _finite_within(x, x_bound) or not np.isfinite(Norms[k, 0]):
