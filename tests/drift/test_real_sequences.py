@@ -58,12 +58,14 @@ def test_noise_and_pasted_content_no_worse_than_skimage(real_image):
     assert r.valid.all()
     ours = np.linalg.norm(r.drift - truth, axis=1)
     ref = np.linalg.norm(_skimage_each_against_first(frames) - truth, axis=1)
-    # Known gap: on the noisy Si(7x7) STM lattice ours is 0.009 px (mean) worse than scikit-image's whole-image
-    # measurement of these circular shifts (0.029 against 0.020 px); allowed 0.01 px there, nothing elsewhere
-    if real_image.shape == (256, 256) and np.abs(real_image).max() < 1e-6:  # the .sxm (heights in metres)
-        assert ours.mean() <= ref.mean() + 0.01 and ours.max() <= 0.1, (ours, ref)
-    else:
-        assert ours.mean() <= ref.mean() and ours.max() <= max(ref.max(), 0.05), (ours, ref)
+    # the goal: no worse than scikit-image each-against-frame-0, on every image. Measured 2026-12-16,
+    # ours mean / max before -> after the masked refinement (skimage): Bruker polymer 0.014 / 0.035 -> 0.008 /
+    # 0.018 (0.018 / 0.028); Si(7x7) 0.026 / 0.062 -> 0.015 / 0.064 (0.020 / 0.051); HS-AFM DNA 0.006 / 0.011 ->
+    # 0.001 / 0.004 (0.018 / 0.027); HS-AFM lattice 0.004 / 0.010 -> 0.002 / 0.003 (0.017 / 0.027)
+    # the worst frame: within skimage's worst or 0.05 px; on the Si(7x7) lattice (ours 0.064, skimage 0.051) the
+    # issue's 0.1 px per frame
+    si = real_image.shape == (256, 256) and np.abs(real_image).max() < 1e-6  # the .sxm (heights in metres)
+    assert ours.mean() <= ref.mean() and ours.max() <= max(ref.max(), 0.1 if si else 0.05), (ours, ref)
 
 
 def test_inlier_rule_holds(afm_dir):
@@ -144,12 +146,12 @@ def manipulated_sequence(img, *, n=12, seed=0, keep=0.3, cell=32, noise=0.03):
     return np.array(frames), truth, 1 - changed.mean()
 
 
-@pytest.mark.parametrize("name, max_px", [("asd_dna", 0.1), ("asd_lattice", 0.1), ("sxm_si7x7", 0.13),
-                                          ("spm_polymer", 0.4)])
-def test_heavy_manipulation_30_percent_unchanged(name, max_px, afm_dir):
-    # the goal: a number for every frame, within 0.1 px. Known gap (docs/drift.md), measured 2026-12-16:
-    # the Si(7x7) lattice (pasted lattice content matches at the wrong phase) 0.043 px mean / 0.115 max (it was
-    # 5 of 12 frames without a number before the local peak search); the Bruker polymer 0.125 / 0.37 px
+@pytest.mark.parametrize("name", ["asd_dna", "asd_lattice", "sxm_si7x7", "spm_polymer"])
+def test_heavy_manipulation_30_percent_unchanged(name, afm_dir):
+    # the goal: a number for every frame, within 0.1 px. Measured 2026-12-16, mean / max before -> after
+    # the masked refinement on the pixels that still match (_masked.py): HS-AFM DNA 0.014 / 0.038 -> 0.005 / 0.010,
+    # HS-AFM lattice 0.018 / 0.045 -> 0.006 / 0.009, Si(7x7) 0.043 / 0.115 -> 0.036 / 0.065, Bruker polymer
+    # 0.125 / 0.371 -> 0.037 / 0.067 (skimage each against frame 0: 0.044 / 0.076 on the polymer)
     rel, k = IMAGES[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -159,7 +161,7 @@ def test_heavy_manipulation_30_percent_unchanged(name, max_px, afm_dir):
     r = estimate_sequence(frames)
     assert r.valid.all()  # every frame gets a number
     err = np.linalg.norm(r.drift - truth, axis=1)
-    assert err.max() <= max_px, err
+    assert err.max() <= 0.1, err
 
 
 def cropped_sequence(img, *, n=12, seed=2, step=1.5):
@@ -194,15 +196,15 @@ def test_cropped_shifts_cumulative_error(real_image):
     assert ours.mean() <= ref.mean(), (ours, ref)
 
 
-def test_refine_unchanged_on_heavy_manipulation_polymer(afm_dir):
-    # the opt-in Lucas-Kanade refinement on the matching tiles (EstimatorParams.refine_unchanged_below): on the
-    # Bruker polymer with 70 % of the cells rewritten in every frame it halves the error of the block estimate;
-    # measured (2026-12-16) 0.125 -> 0.047 px mean, 0.37 -> 0.15 px max (the goal is 0.1 px max: not met)
+def test_masked_refinement_on_heavy_manipulation_polymer(afm_dir):
+    # the block estimate alone (EstimatorParams(masked_refine=False)) against the refinement on the pixels that
+    # still match, on the Bruker polymer with 70 % of the cells rewritten in every frame; measured 2026-12-16:
+    # 0.125 / 0.371 px (mean / max) -> 0.037 / 0.067
     rel, k = IMAGES["spm_polymer"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         img = read_file(afm_dir / rel)[0][k]
     frames, truth, _ = manipulated_sequence(img)
-    base = np.linalg.norm(estimate_sequence(frames).drift - truth, axis=1)
-    ref = np.linalg.norm(estimate_sequence(frames, EstimatorParams(refine_unchanged_below=0.7)).drift - truth, axis=1)
-    assert ref.mean() <= 0.5 * base.mean() and ref.max() <= 0.2, (base, ref)
+    base = np.linalg.norm(estimate_sequence(frames, EstimatorParams(masked_refine=False)).drift - truth, axis=1)
+    ref = np.linalg.norm(estimate_sequence(frames).drift - truth, axis=1)
+    assert base.max() > 0.2 and ref.mean() <= 0.5 * base.mean() and ref.max() <= 0.1, (base, ref)

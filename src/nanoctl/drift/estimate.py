@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nanoctl.drift._graph import solve_graph
-from nanoctl.drift._lucas_kanade import refine_unchanged
+from nanoctl.drift._masked import refine_masked
 from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
                                              refine_blocks, residual_shift, whole_image_shift)
@@ -73,13 +73,14 @@ class EstimatorParams:
         In a sequence, a frame is first measured with each block's peak searched only within this many
         pixels of the displacement predicted from the previous frame (the whole search follows when that
         gives no strong match).
-    refine_unchanged_below : float
-        With ``subpixel``, a pair whose inlier blocks are fewer than this fraction of all blocks (much of the
-        frame changed) is refined by weighted Lucas-Kanade iterations on its matching tiles
-        (:func:`~nanoctl.drift._lucas_kanade.refine_unchanged`); 0 (default) disables. Measured on the
-        heavy-manipulation sequences of tests/drift with 0.7: the Bruker polymer 0.125 -> 0.047 px mean
-        (0.37 -> 0.15 max), but the Si(7x7) lattice 0.043 -> 0.088 px mean (pasted lattice content matches
-        at the wrong phase), so it is not on by default.
+    masked_refine : bool
+        With ``subpixel``, refine each pair's displacement on the pixels that still match (a masked correlation
+        weighted by the local correlation at the block estimate, :func:`~nanoctl.drift._masked.refine_masked`;
+        beyond the paper). Where manipulation rewrote 70 % of a real image it takes the error from up to
+        0.37 px to below 0.1 px (docs/drift.md).
+    match_window : int or None  [px]
+        Side of the sliding window of that local correlation; None: a quarter of the block's smaller side
+        (16 px for the paper's 64 px blocks).
     rejection : {"robust", "threshold"}
         Median/MAD, or the paper's mean and threshold ``epsilon_px``.
     epsilon_px : float  [px]
@@ -127,7 +128,8 @@ class EstimatorParams:
     min_overlap: float = 0.5
     normalised_mse: bool = True
     local_radius: int = 3
-    refine_unchanged_below: float = 0.0
+    masked_refine: bool = True
+    match_window: int | None = None
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
     mad_k: float = 3.0
@@ -162,6 +164,8 @@ class EstimatorParams:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
         if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
             raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if self.match_window is not None and self.match_window < 4:
+            raise InputError(f"match_window must be >= 4 px, got {self.match_window}.")
         if self.local_radius < 2:
             raise InputError(f"local_radius must be >= 2 px, got {self.local_radius}.")
         if self.old_keyframes < 0 or not self.max_disagreement_px > 0:
@@ -347,6 +351,15 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
                                   around, upsample=p.upsample, shape=lay.search)
         shift = np.array([dy, dx])
+        if p.masked_refine:
+            # the pixels that still match decide the sub-pixel displacement (beyond the paper): the block windows
+            # mix unchanged and new content. It replaces the residual iteration below (whose job, removing the
+            # static windows' pull, the whole-image exact shift does too) unless it declines
+            r = refine_masked(ga, gb, (float(shift[0]), float(shift[1])),
+                              window=p.match_window or max(4, min(lay.block) // 4),
+                              cache=prev_fft if prev_fft is not None else {})
+            if r is not None:
+                shift, iterations = np.array(r), 0
         if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
             import scipy.fft
 
@@ -360,14 +373,6 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                                     cur_spectra=bf.cur_spectra if expect is None else None,  # (moved windows)
                                     prev_fft=prev_fft.get("F") if prev_fft is not None else None)
             shift = shift + np.array([ry, rx])
-        if n_used < p.refine_unchanged_below * lay.n_blocks:
-            # much of the frame changed (few blocks agree): refine on the pixels of the tiles that still match
-            if prev_fft is not None and "F" not in prev_fft:
-                import scipy.fft
-
-                prev_fft["F"] = scipy.fft.rfft2(ga, workers=1)
-            shift = np.array(refine_unchanged(ga, gb, (float(shift[0]), float(shift[1])),
-                                              spectrum=prev_fft.get("F") if prev_fft is not None else None))
     else:
         shift = mean
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, n_blank, quality, coarse, bf.vectors, inl,
