@@ -81,6 +81,9 @@ class EstimatorParams:
     match_window : int or None  [px]
         Side of the sliding window of that local correlation; None: a quarter of the block's smaller side
         (16 px for the paper's 64 px blocks).
+    refine_max_pixels : int
+        The refinement uses at most this many pixels: the central rows of a larger frame (its cost, three
+        whole-image FFTs, grows with the area; 2^17 = 256 x 512, half of a 512 x 512 frame; docs/drift.md).
     rejection : {"robust", "threshold"}
         Median/MAD, or the paper's mean and threshold ``epsilon_px``.
     epsilon_px : float  [px]
@@ -130,6 +133,7 @@ class EstimatorParams:
     local_radius: int = 3
     masked_refine: bool = True
     match_window: int | None = None
+    refine_max_pixels: int = 2**17
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
     mad_k: float = 3.0
@@ -164,6 +168,8 @@ class EstimatorParams:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
         if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
             raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if self.refine_max_pixels < 1:
+            raise InputError(f"refine_max_pixels must be >= 1, got {self.refine_max_pixels}.")
         if self.match_window is not None and self.match_window < 4:
             raise InputError(f"match_window must be >= 4 px, got {self.match_window}.")
         if self.local_radius < 2:
@@ -348,16 +354,23 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         else:
             sel = np.nonzero(inl)[0]
             iterations = p.refine_iterations
+        # Deviation (speed): with the masked refinement to follow, the block step only gives its start, on a
+        # 1/20 px grid (with its parabola within a few thousandths of a pixel of the 1/50 px one)
         dy, dx, _ = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
-                                  around, upsample=p.upsample, shape=lay.search)
+                                  around, upsample=min(p.upsample, 20) if p.masked_refine else p.upsample,
+                                  shape=lay.search)
         shift = np.array([dy, dx])
         if p.masked_refine:
             # the pixels that still match decide the sub-pixel displacement (beyond the paper): the block windows
             # mix unchanged and new content. It replaces the residual iteration below (whose job, removing the
             # static windows' pull, the whole-image exact shift does too) unless it declines
-            r = refine_masked(ga, gb, (float(shift[0]), float(shift[1])),
+            # at most ``refine_max_pixels``: the central rows (whole scan lines) of larger frames
+            R, C = ga.shape
+            rows = min(R, max(8, p.refine_max_pixels // C))
+            r0 = (R - rows) // 2
+            r = refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
                               window=p.match_window or max(4, min(lay.block) // 4),
-                              cache=prev_fft if prev_fft is not None else {})
+                              cache=prev_fft.setdefault("masked", {}) if prev_fft is not None else {})
             if r is not None:
                 shift, iterations = np.array(r), 0
         if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
