@@ -59,9 +59,9 @@ def test_noise_and_pasted_content_no_worse_than_skimage(real_image):
     ours = np.linalg.norm(r.drift - truth, axis=1)
     ref = np.linalg.norm(_skimage_each_against_first(frames) - truth, axis=1)
     # the goal: no worse than scikit-image each-against-frame-0, on every image. Measured 2026-12-16,
-    # ours mean / max before -> after the masked refinement (skimage): Bruker polymer 0.014 / 0.035 -> 0.008 /
-    # 0.018 (0.018 / 0.028); Si(7x7) 0.026 / 0.062 -> 0.015 / 0.064 (0.020 / 0.051); HS-AFM DNA 0.006 / 0.011 ->
-    # 0.001 / 0.004 (0.018 / 0.027); HS-AFM lattice 0.004 / 0.010 -> 0.002 / 0.003 (0.017 / 0.027)
+    # ours mean / max before -> after the masked refinement (skimage): Bruker polymer 0.014 / 0.035 -> 0.0082 /
+    # 0.018 (0.018 / 0.028); Si(7x7) 0.026 / 0.062 -> 0.015 / 0.064 (0.020 / 0.051); HS-AFM DNA 0.0057 / 0.011
+    # -> 0.0014 / 0.0036 (0.018 / 0.027); HS-AFM lattice 0.0038 / 0.0097 -> 0.0017 / 0.0032 (0.017 / 0.027)
     # the worst frame: within skimage's worst or 0.05 px; on the Si(7x7) lattice (ours 0.064, skimage 0.051) the
     # issue's 0.1 px per frame
     si = real_image.shape == (256, 256) and np.abs(real_image).max() < 1e-6  # the .sxm (heights in metres)
@@ -149,9 +149,9 @@ def manipulated_sequence(img, *, n=12, seed=0, keep=0.3, cell=32, noise=0.03):
 @pytest.mark.parametrize("name", ["asd_dna", "asd_lattice", "sxm_si7x7", "spm_polymer"])
 def test_heavy_manipulation_30_percent_unchanged(name, afm_dir):
     # the goal: a number for every frame, within 0.1 px. Measured 2026-12-16, mean / max before -> after
-    # the masked refinement on the pixels that still match (_masked.py): HS-AFM DNA 0.014 / 0.038 -> 0.005 / 0.010,
-    # HS-AFM lattice 0.018 / 0.045 -> 0.006 / 0.009, Si(7x7) 0.043 / 0.115 -> 0.036 / 0.065, Bruker polymer
-    # 0.125 / 0.371 -> 0.037 / 0.067 (skimage each against frame 0: 0.044 / 0.076 on the polymer)
+    # the masked refinement on the pixels that still match (_masked.py): HS-AFM DNA 0.014 / 0.038 -> 0.0051 /
+    # 0.0097, HS-AFM lattice 0.018 / 0.045 -> 0.0060 / 0.0093, Si(7x7) 0.043 / 0.115 -> 0.035 / 0.066, Bruker
+    # polymer 0.125 / 0.371 -> 0.037 / 0.067 (skimage each against frame 0: 0.044 / 0.076 on the polymer)
     rel, k = IMAGES[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -190,8 +190,8 @@ def test_cropped_shifts_cumulative_error(real_image):
     print(f"\ncropped, ours mean {ours.mean():.3f} max {ours.max():.3f}; skimage mean {ref.mean():.3f} "
           f"max {ref.max():.3f} px")
     # the goal on sequences whose edges bring new content: <= 0.05 px mean and <= 0.1 px max; measured
-    # (2026-12-16) ours 0.001-0.002 px mean on all four images, scikit-image's whole-image correlation
-    # 0.019-0.52 px mean (the content entering at the edges pulls it)
+    # (2026-12-16) ours 0.003-0.004 px mean on the four images before the masked refinement, 0.002-0.003 after,
+    # scikit-image's whole-image correlation 0.019-0.52 px mean (the content entering at the edges pulls it)
     assert ours.mean() <= 0.05 and ours.max() <= 0.1, (ours, ref)
     assert ours.mean() <= ref.mean(), (ours, ref)
 
@@ -199,7 +199,7 @@ def test_cropped_shifts_cumulative_error(real_image):
 def test_masked_refinement_on_heavy_manipulation_polymer(afm_dir):
     # the block estimate alone (EstimatorParams(masked_refine=False)) against the refinement on the pixels that
     # still match, on the Bruker polymer with 70 % of the cells rewritten in every frame; measured 2026-12-16:
-    # 0.125 / 0.371 px (mean / max) -> 0.037 / 0.067
+    # 0.125 / 0.371 px (mean / max) -> 0.037 / 0.067 (the goal: 0.1 px per frame)
     rel, k = IMAGES["spm_polymer"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
