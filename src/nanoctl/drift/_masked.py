@@ -6,14 +6,14 @@ and new content, the new content adds its own random cross-power to the sum and 
 a few tenths of a pixel. Here the pixels decide instead:
 
 1. the previous (gradient) image is moved by ``d0`` (exact Fourier shift), ``A = prev(. - d0)``, and the
-   local correlation of ``A`` and ``cur`` (``B``) is measured over a sliding ``T x T`` window (steps of
-   ``s = T / 4`` px),
+   local correlation of ``A`` and ``cur`` (``B``) is measured over the ``T x T`` window about each pixel,
 
        rho = 2 sum(A B) / (sum(A^2) + sum(B^2)),
 
    about ``SNR / (1 + SNR)`` where the content only moved, 0 (+- the window's sampling spread) where it
    is new, negative where it is anti-correlated; each pixel gets the weight ``w = clip(rho, 0, 1)^2``
-   (a border of ``|d0| + 2`` px, where the periodic shift wraps content, gets none);
+   (a border of ``|d0| + 2`` px, where the periodic shift wraps content, gets none, and the weight is
+   tapered to full over the next ``T`` px);
 2. the displacement is the minimum of the weighted sum of squared differences
 
        J(d) = sum_x w(x) (B(x) - prev(x - d))^2 = const - 2 c(d) + E(d),
@@ -21,10 +21,11 @@ a few tenths of a pixel. Here the pixels decide instead:
 
    ``c`` evaluated exactly for any sub-pixel ``d`` from the spectrum ``rfft2(w B) conj(rfft2(prev))``
    (the inverse DFT at one point and its first and second derivatives: two vector-matrix-vector
-   products per Newton step, no grid), ``E`` by its first-order expansion about the estimate (a sum
-   over the pixels; ``w`` is smooth, and the second-order term, measured, changed nothing). Without ``E`` (the plain masked cross-correlation peak) the
-   energy that the mask lets in or out as ``prev`` moves under it biased the estimate by up to 0.15 px
-   on the noisy sequences of tests/drift.
+   products per Newton step, no grid), ``E`` to first order about ``d0``, its gradient
+   ``dE/dd = 2 sum w A d(prev(. - d))/dd`` from ``rfft2(w A) conj(rfft2(prev))`` the same way (so that the
+   same image twice gives exactly 0; its curvature, measured, changed nothing). Without ``E`` (the plain
+   masked cross-correlation peak) the energy that the mask lets in or out as ``prev`` moves under it
+   biased the estimate (Si(7x7) heavy manipulation 0.22 px instead of 0.06 px at worst, docs/drift.md).
 
 The weight ``rho^2`` is a soft inlier weight with no threshold to choose: near 1 where the content only
 moved and the image is clean, ``(SNR / (1 + SNR))^2`` where it only moved but is noisy, and about
