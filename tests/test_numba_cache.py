@@ -56,10 +56,10 @@ def test_first_run_notice_says_compiling_when_the_cache_is_empty(tmp_path):
     (d / "sim").mkdir()
     (d / "sim" / "x.py").write_text("")  # a folder with no cache index is still cold
     assert _jit.cache_is_cold(d)
-    assert _jit.first_run_notice(d) == (f"compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s extra "
+    assert _jit.first_run_notice(d) == (f"compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s "
                                         f"(later runs load them from {d})")
     half = round(_jit.COLD_EXTRA_S / 2 / 5) * 5  # two experiments compiling at once (reproduce --jobs 2)
-    assert _jit.first_run_notice(d, lanes=2) == (f"compiling numerical kernels once, about {half} s extra, "
+    assert _jit.first_run_notice(d, lanes=2) == (f"compiling numerical kernels once, about {half} s, "
                                                  f"2 experiments at a time (later runs load them from {d})")
     (d / "sim" / "x.nbi").write_bytes(b"")
     assert not _jit.cache_is_cold(d) and _jit.first_run_notice(d) is None
@@ -89,7 +89,7 @@ def test_reproduce_prints_the_notice_once_before_the_first_experiment(tmp_path, 
     lines = capsys.readouterr().out.splitlines()
     notes = [ln for ln in lines if "compiling numerical kernels once" in ln]
     if cold:
-        want = (f"[nanoctl] compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s extra "
+        want = (f"[nanoctl] compiling numerical kernels once, about {_jit.COLD_EXTRA_S} s "
                 f"(later runs load them from {cache})")
         assert notes == [want]
         assert lines.index(notes[0]) < lines.index("running pendulum")

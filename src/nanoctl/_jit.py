@@ -134,14 +134,14 @@ def first_run_notice(folder: str | Path | None = None, *, lanes: int = 1) -> str
     """The one line a run prints before compiling ("compiling ..., about N s"), or None when the cache is warm.
 
     The CLI prints it once, before the first experiment of ``nanoctl reproduce``; ``folder`` as for
-    :func:`cache_is_cold`; ``lanes`` experiments compile at once (``reproduce --jobs``): the wait is about
-    ``COLD_EXTRA_S`` / lanes, since numba compiles in one process at a time.
+    :func:`cache_is_cold`; ``lanes`` experiments compile at once (``reproduce --jobs``), each in its own
+    process: the compiling takes about ``COLD_EXTRA_S`` / lanes of the run's wall time.
     """
     if not cache_is_cold(folder):
         return None
     lanes = max(1, int(lanes))
     at_once = f", {lanes} experiments at a time" if lanes > 1 else ""
-    return (f"compiling numerical kernels once, about {round(COLD_EXTRA_S / lanes / 5) * 5:.0f} s extra{at_once} "
+    return (f"compiling numerical kernels once, about {round(COLD_EXTRA_S / lanes / 5) * 5:.0f} s{at_once} "
             f"(later runs load them from {folder if folder is not None else numba.config.CACHE_DIR})")
 
 
