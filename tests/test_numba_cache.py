@@ -98,29 +98,34 @@ def test_reproduce_prints_the_notice_once_before_the_first_experiment(tmp_path, 
 
 
 
-@pytest.mark.parametrize("cold, names, cores, jobs, want", [
-    (True, ["pendulum", "two_link"], 2, None, 2),  # a first run: both cores compile
-    (True, ["pendulum", "two_link", "pickup"], 8, None, 3),  # no more lanes than experiments
-    (True, ["pendulum"], 2, None, 1),
-    (False, ["pendulum", "two_link"], 2, None, 1),  # warm: the trials' own pools use the cores
-    (False, ["pendulum", "two_link"], 2, 2, 2),  # --jobs decides
-    (True, ["pendulum", "two_link"], 2, 1, 1),
-], ids=["cold", "cold-8-cores", "one-experiment", "warm", "warm-jobs-2", "cold-jobs-1"])
-def test_reproduce_runs_experiments_at_once_only_on_a_first_run(tmp_path, monkeypatch, cold, names, cores, jobs,
-                                                                want):
-    import numba
-
+@pytest.mark.parametrize("names, cores, jobs, env, want", [
+    (["pendulum", "two_link"], 2, None, None, 2),  # both cores
+    (["pendulum", "two_link", "pickup"], 8, None, None, 3),  # no more lanes than experiments
+    (["pendulum"], 2, None, None, 1),
+    (["pendulum", "two_link"], 2, None, "1", 1),  # inside a sweep's task: already spread over the cores
+    (["pendulum", "two_link"], 2, 1, None, 1),  # --jobs decides
+    (["pendulum", "two_link", "pickup"], 2, 3, None, 3),
+], ids=["two-cores", "eight-cores", "one-experiment", "sweep-task", "jobs-1", "jobs-3"])
+def test_reproduce_runs_as_many_experiments_at_once_as_there_are_cores(monkeypatch, names, cores, jobs, env, want):
     from nanoctl.cli.main import _lanes_for
     from nanoctl.experiments import executor
 
-    cache = tmp_path / "cache"
-    (cache / "sim").mkdir(parents=True)
-    if not cold:
-        (cache / "sim" / "x.nbi").write_bytes(b"")
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(cache))
     monkeypatch.setattr(executor, "default_workers", lambda: cores)
-    monkeypatch.delenv("NANOCTL_WORKERS", raising=False)
+    if env is None:
+        monkeypatch.delenv("NANOCTL_WORKERS", raising=False)
+    else:
+        monkeypatch.setenv("NANOCTL_WORKERS", env)
     assert _lanes_for(jobs, names) == want
+
+
+def test_lanes_take_the_experiments_that_share_kernels_apart():
+    from nanoctl.experiments.lanes import lane_order
+
+    order = lane_order(["pickup", "drift", "pushing", "pushing_rl", "pendulum", "two_link", "mine"])
+    assert order == ["pendulum", "pushing", "pickup", "two_link", "drift", "pushing_rl", "mine"]
+    # with two lanes, the second of each pair starts after the first one's lane moved on
+    assert order.index("two_link") - order.index("pendulum") >= 2
+    assert order.index("pushing_rl") - order.index("pushing") >= 2
 
 
 INLINE_SCRIPT = """

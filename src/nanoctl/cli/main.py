@@ -118,7 +118,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from nanoctl._jit import first_run_notice
     from nanoctl.cli._interrupt import at_forced_exit
     from nanoctl.cli._output import check_out_dir, make_out_dir
-    from nanoctl.experiments.lanes import run_lanes
+    from nanoctl.experiments.lanes import lane_order, run_lanes
     from nanoctl.experiments.registry import (Progress, available, is_interrupt, load, resolve_config, run_experiment,
                                               write_failed_summary)
     from nanoctl.experiments.report import write_report
@@ -157,8 +157,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     try:
         with at_forced_exit(lambda: _write_report_quietly(out, summaries)):  # the watchdog's way out too
-            if lanes > 1:  # a first run: compile in several processes at once (nanoctl.experiments.lanes)
-                run_lanes(names, run_one, lanes=lanes, on_start=lambda n: progress.log(f"[nanoctl] {n} ..."),
+            if lanes > 1:  # several experiments at once (nanoctl.experiments.lanes)
+                run_lanes(lane_order(names), run_one, lanes=lanes, on_start=lambda n: progress.log(f"[nanoctl] {n} ..."),
                           on_done=done, on_lost=lost)
             else:
                 for n in names:
@@ -178,13 +178,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _lanes_for(jobs: int | None, names: list[str]) -> int:
-    """How many experiments ``reproduce`` runs at once: ``--jobs``, else (auto) as many as there are cores
-    when the compiled-code cache is empty (numba compiles in one process at a time, so a first run in one
-    process leaves the other cores idle), else 1 (the experiments' own trial pools use the cores; measured
-    in docs/architecture.md, "Cold and warm runs")."""
+    """How many experiments ``reproduce`` runs at once: ``--jobs``, else (auto) as many as there are cores and
+    experiments. numba compiles in one process at a time, and the experiments' own trial pools leave cores idle
+    between their phases: on this 2-core machine two at a time took a first ``--quick`` run from 119 to 60 s, a
+    warm one from 39 to 21 s and the full run from 153 to 87 s (docs/architecture.md, "Cold and warm runs").
+    1 inside a sweep's task (``NANOCTL_WORKERS=1``) or without fork."""
     import multiprocessing as mp
 
-    from nanoctl._jit import cache_is_cold
     from nanoctl.experiments.executor import default_workers
 
     fork = "fork" in mp.get_all_start_methods()
@@ -192,7 +192,7 @@ def _lanes_for(jobs: int | None, names: list[str]) -> int:
         if jobs > 1 and not fork:
             raise ConfigError(f"--jobs {jobs} needs processes started by fork (Linux, macOS); use --jobs 1.")
         return min(jobs, max(1, len(names)))
-    if len(names) < 2 or not fork or os.environ.get("NANOCTL_WORKERS", "").strip() == "1" or not cache_is_cold():
+    if len(names) < 2 or not fork or os.environ.get("NANOCTL_WORKERS", "").strip() == "1":
         return 1
     return max(1, min(len(names), default_workers()))
 
@@ -308,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "NAME.KEY=VALUE for one experiment only")
     s.add_argument("--jobs", type=_jobs, default=None, metavar="N",
                    help="experiments run at once, each in its own process (default: as many as there are cores "
-                        "on a first run, which compiles, else 1: the experiments' trials use the cores)")
+                        "and experiments; 1 runs them one after the other in this process)")
     s.add_argument("--quiet", action="store_true", help="no progress output")
     s.set_defaults(func=_cmd_reproduce)
 

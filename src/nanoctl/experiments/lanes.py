@@ -2,9 +2,10 @@
 
 One job: ``run_lanes(names, run_one, lanes=..., on_start=..., on_done=...)`` calls ``run_one(name)`` for
 every name, ``lanes`` at a time, and hands each result (the experiment's summary) to ``on_done`` as it
-arrives. ``nanoctl reproduce`` uses it when the compiled-code cache is empty: numba compiles one function at
-a time in one process, so a first run that compiles in one process leaves the other cores idle for most of
-its time (``docs/architecture.md``, "Cold and warm runs"). Every experiment draws its randomness from its
+arrives. ``nanoctl reproduce`` runs its experiments so, as many at a time as there are cores: numba compiles
+one function at a time in one process, so a first run in one process left the other cores idle for most of
+its time, and a warm run's trial pools leave them idle between phases (``docs/architecture.md``, "Cold and
+warm runs"). Every experiment draws its randomness from its
 own seed, and a lane runs its experiment's trials in the lane itself (``NANOCTL_WORKERS=1``, so
 :func:`nanoctl.experiments.executor.map_local` stays serial there): the summaries are the same as in one
 process, in any order of completion. A lane is not daemonic: the file readers of the drift experiment run
@@ -26,7 +27,20 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["run_lanes", "stop_lanes"]
+__all__ = ["run_lanes", "stop_lanes", "lane_order", "LANE_ORDER"]
+
+#: The order in which lanes take the experiments: the two that compile most first (pendulum, then the pushing
+#: force loop), and the experiments that share compiled kernels apart, so that the second one loads them from
+#: the cache instead of compiling them at the same time in the other lane (pendulum and two_link share the
+#: iLQR optimum, pushing and pushing_rl the paper-3 force loop: about 6 s and 9 s of compiling each). The
+#: report keeps the paper order whatever the order of completion.
+LANE_ORDER = ("pendulum", "pushing", "pickup", "two_link", "drift", "pushing_rl")
+
+
+def lane_order(names: Sequence[str]) -> list[str]:
+    """``names`` in :data:`LANE_ORDER` (names not in it keep their order, after those that are)."""
+    rank = {n: i for i, n in enumerate(LANE_ORDER)}
+    return sorted(names, key=lambda n: (rank.get(n, len(rank)), list(names).index(n)))
 
 _LIVE: list[Any] = []  # the lane processes now running (for stop_lanes on the way out)
 _SIGNALLED: set[int] = set()  # pids already sent SIGTERM: a second signal would end a lane at once
