@@ -118,16 +118,6 @@ def test_reproduce_runs_as_many_experiments_at_once_as_there_are_cores(monkeypat
     assert _lanes_for(jobs, names) == want
 
 
-def test_lanes_take_the_experiments_that_share_kernels_apart():
-    from nanoctl.experiments.lanes import lane_order
-
-    order = lane_order(["pickup", "drift", "pushing", "pushing_rl", "pendulum", "two_link", "mine"])
-    assert order == ["pendulum", "pushing", "pickup", "two_link", "drift", "pushing_rl", "mine"]
-    # with two lanes, the second of each pair starts after the first one's lane moved on
-    assert order.index("two_link") - order.index("pendulum") >= 2
-    assert order.index("pushing_rl") - order.index("pushing") >= 2
-
-
 INLINE_SCRIPT = """
 import hashlib, re, sys
 sys.path.insert(0, sys.argv[1])

@@ -114,10 +114,10 @@ def _share_scope_in_inline_copies() -> bool:
 
 _SHARED_INLINE_COPY = _share_scope_in_inline_copies()
 
-#: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run [s]
-#: (docs/architecture.md, "The compiled-code cache": 149 - 45 s CPU at 2762b69, 2 shared cores); the notice
-#: quotes it.
-COLD_EXTRA_S = 100
+#: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run, in one
+#: process [s] (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine: 118 - 39 s one
+#: experiment at a time; 60 - 20 s with two at a time, i.e. 40 s per lane); the notice quotes it per lane.
+COLD_EXTRA_S = 80
 
 
 def cache_is_cold(folder: str | Path | None = None) -> bool:

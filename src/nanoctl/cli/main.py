@@ -118,7 +118,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from nanoctl._jit import first_run_notice
     from nanoctl.cli._interrupt import at_forced_exit
     from nanoctl.cli._output import check_out_dir, make_out_dir
-    from nanoctl.experiments.lanes import lane_order, run_lanes
+    from nanoctl.experiments.lanes import run_lanes
     from nanoctl.experiments.registry import (Progress, available, is_interrupt, load, resolve_config, run_experiment,
                                               write_failed_summary)
     from nanoctl.experiments.report import write_report
@@ -158,7 +158,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     try:
         with at_forced_exit(lambda: _write_report_quietly(out, summaries)):  # the watchdog's way out too
             if lanes > 1:  # several experiments at once (nanoctl.experiments.lanes)
-                run_lanes(lane_order(names), run_one, lanes=lanes, on_start=lambda n: progress.log(f"[nanoctl] {n} ..."),
+                run_lanes(names, run_one, lanes=lanes, on_start=lambda n: progress.log(f"[nanoctl] {n} ..."),
                           on_done=done, on_lost=lost)
             else:
                 for n in names:

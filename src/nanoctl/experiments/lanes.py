@@ -27,20 +27,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["run_lanes", "stop_lanes", "lane_order", "LANE_ORDER"]
-
-#: The order in which lanes take the experiments: the two that compile most first (pendulum, then the pushing
-#: force loop), and the experiments that share compiled kernels apart, so that the second one loads them from
-#: the cache instead of compiling them at the same time in the other lane (pendulum and two_link share the
-#: iLQR optimum, pushing and pushing_rl the paper-3 force loop: about 6 s and 9 s of compiling each). The
-#: report keeps the paper order whatever the order of completion.
-LANE_ORDER = ("pendulum", "pushing", "pickup", "two_link", "drift", "pushing_rl")
-
-
-def lane_order(names: Sequence[str]) -> list[str]:
-    """``names`` in :data:`LANE_ORDER` (names not in it keep their order, after those that are)."""
-    rank = {n: i for i, n in enumerate(LANE_ORDER)}
-    return sorted(names, key=lambda n: (rank.get(n, len(rank)), list(names).index(n)))
+__all__ = ["run_lanes", "stop_lanes"]
 
 _LIVE: list[Any] = []  # the lane processes now running (for stop_lanes on the way out)
 _SIGNALLED: set[int] = set()  # pids already sent SIGTERM: a second signal would end a lane at once
