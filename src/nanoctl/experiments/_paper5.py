@@ -159,6 +159,22 @@ def settle_index(err: np.ndarray, tol: float) -> int | None:
     return int(bad[-1] + 1)
 
 
+def theorem_conditions(dyn, p, X: np.ndarray, cfg: Any, name: str, key: str) -> dict[str, Any]:
+    """The conditions of Theorems 1 and 2, paper 5 ((32)-(35), (53)-(54)) for the critic row ``name`` with the
+    settings ``cfg.<key>``, the input gain range ``[g_min, g_max]`` taken along the states ``X`` (its observer:
+    ``cfg.observer_as_printed`` for an ``*_as_printed`` row, else ``cfg.observer``)."""
+    from nanoctl.control.gain_check import check_theorem1, check_theorem2, input_gain_range
+
+    s = getattr(cfg, key)
+    gmin, gmax = input_gain_range(dyn, p, X, dt=cfg.dt, substeps=cfg.substeps, mapping=s.mapping, lam=s.lam)
+    common = dict(alpha_a=s.alpha_a, alpha_c=s.alpha_c, gamma=s.gamma, l1=s.l1, n_a=s.n_a, n_c=s.n_c,
+                  g_min=gmin, g_max=gmax)
+    o = cfg.observer_as_printed if name.endswith("as_printed") else cfg.observer
+    return {"applies": True, "g_min": gmin, "g_max": gmax, "theorem1": check_theorem1(where=name, **common),
+            "theorem2": check_theorem2(alpha_o=o.alpha_o, n_o=o.n_o, where=name.replace("state", "output"),
+                                       **common)}
+
+
 def summarize_costs(values: list[float]) -> dict[str, Any]:
     """Mean, worst (max), std over finite values and the count of non-finite ones."""
     v = np.asarray(values, float)

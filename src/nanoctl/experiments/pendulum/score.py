@@ -10,8 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from nanoctl.control.gain_check import check_theorem1, check_theorem2, input_gain_range
-from nanoctl.experiments._paper5 import settle_index, summarize_costs
+from nanoctl.experiments._paper5 import settle_index, summarize_costs, theorem_conditions
 from nanoctl.experiments.pendulum.config import Config
 from nanoctl.experiments.pendulum.setup import wrap_to_pi
 from nanoctl.plants.pendulum import PendulumParams, pendulum_dynamics
@@ -65,16 +64,9 @@ def gain_conditions(cfg: Config, kept: dict[str, dict]) -> tuple[dict[str, Any],
         warnings.simplefilter("always")
         for name, key in (("state_feedback_tracking", "state_feedback"),
                           ("state_feedback_as_printed", "state_feedback_as_printed")):
-            s = getattr(cfg, key)
             X = kept[name]["X"][: max(2, kept[name]["X"].shape[0] - 1)]
             X = X[np.all(np.isfinite(X), axis=1) & (np.max(np.abs(X), axis=1) < 1e3)]
-            gmin, gmax = input_gain_range(pendulum_dynamics, p.as_array(), X[::5] if X.shape[0] > 5 else X,
-                                          dt=cfg.dt, substeps=cfg.substeps, mapping=s.mapping, lam=s.lam)
-            common = dict(alpha_a=s.alpha_a, alpha_c=s.alpha_c, gamma=s.gamma, l1=s.l1, n_a=s.n_a, n_c=s.n_c,
-                          g_min=gmin, g_max=gmax)
-            gains[name] = {"applies": True, "g_min": gmin, "g_max": gmax, "theorem1": check_theorem1(where=name, **common)}
-            o = cfg.observer_as_printed if name.endswith("as_printed") else cfg.observer
-            gains[name]["theorem2"] = check_theorem2(alpha_o=o.alpha_o, n_o=o.n_o, where=name.replace("state", "output"),
-                                                     **common)
+            gains[name] = theorem_conditions(pendulum_dynamics, p.as_array(), X[::5] if X.shape[0] > 5 else X, cfg,
+                                             name, key)
         caught = [str(w.message) for w in wlist]
     return gains, caught

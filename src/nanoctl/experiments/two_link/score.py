@@ -9,8 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from nanoctl.control.gain_check import check_theorem1, check_theorem2, input_gain_range
-from nanoctl.experiments._paper5 import settle_index, summarize_costs
+from nanoctl.experiments._paper5 import settle_index, summarize_costs, theorem_conditions
 from nanoctl.experiments.two_link.config import Config
 from nanoctl.plants.two_link import TwoLinkParams, two_link_dynamics, two_link_gravity
 from nanoctl.sim.cost import discounted_cost
@@ -70,15 +69,8 @@ def gain_conditions(cfg: Config, kept: dict) -> tuple[dict[str, Any], list[str]]
         warnings.simplefilter("always")
         for nm, key in (("state_feedback_tracking", "state_feedback"),
                         ("state_feedback_as_printed", "state_feedback_as_printed")):
-            c = getattr(cfg, key)
             X = kept[nm]["X"]
-            X = X[np.all(np.isfinite(X), axis=1)][::100]
-            gmin, gmax = input_gain_range(two_link_dynamics, p, X, dt=cfg.dt, substeps=cfg.substeps, mapping=c.mapping, lam=c.lam)
-            cc = dict(alpha_a=c.alpha_a, alpha_c=c.alpha_c, gamma=c.gamma, l1=c.l1, n_a=c.n_a, n_c=c.n_c,
-                      g_min=gmin, g_max=gmax)
-            o = cfg.observer_as_printed if nm.endswith("as_printed") else cfg.observer
-            gains[nm] = {"applies": True, "g_min": gmin, "g_max": gmax, "theorem1": check_theorem1(where=nm, **cc),
-                         "theorem2": check_theorem2(alpha_o=o.alpha_o, n_o=o.n_o, where=nm.replace("state", "output"), **cc)}
+            gains[nm] = theorem_conditions(two_link_dynamics, p, X[np.all(np.isfinite(X), axis=1)][::100], cfg, nm, key)
         caught = [str(w.message) for w in wl]
     return gains, caught
 
