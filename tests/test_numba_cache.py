@@ -168,3 +168,36 @@ def test_shared_memo_inline_copy_gives_the_same_machine_code(tmp_path):
         out[mode] = res.stdout.split()
     assert out["shared"][0] == "True" and out["numba"][0] == "False"  # applied, and switched off on request
     assert out["shared"][1:] == out["numba"][1:]  # same assembly (hash) and the same result
+
+
+SHAPE_SCRIPT = r'''
+import numpy as np
+import nanoctl._jit as j
+from nanoctl._jit import kernel
+
+@kernel
+def put(a, b):
+    a[0] = b
+    return a[0, 0]
+
+print(j._PLAIN_SHAPE_ERRORS)
+print(put(np.zeros((2, 3)), np.arange(3.0)))  # a correct assignment: the same result either way
+try:
+    put(np.zeros((2, 3)), np.ones(4))
+except ValueError as e:
+    print("ValueError:", e)
+'''
+
+
+def test_plain_shape_error_message_in_kernels(tmp_path):
+    """nanoctl._jit._plain_shape_errors: a mismatched slice assignment still raises ValueError, plain message."""
+    out = {}
+    for mode in ("plain", "numba"):
+        env = dict(os.environ, NANOCTL_NUMBA_SHAPE_ERRORS=mode, NUMBA_CACHE_DIR=str(tmp_path / mode))
+        res = subprocess.run([sys.executable, "-c", SHAPE_SCRIPT], env=env, check=False,
+                             capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, res.stderr
+        out[mode] = res.stdout.splitlines()
+    assert out["plain"] == ["True", "0.0", "ValueError: cannot assign slice from input of different size"]
+    assert out["numba"] == ["False", "0.0",
+                            "ValueError: cannot assign slice of shape (3,) from input of shape (4,)"]

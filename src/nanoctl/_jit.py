@@ -114,6 +114,49 @@ def _share_scope_in_inline_copies() -> bool:
 
 _SHARED_INLINE_COPY = _share_scope_in_inline_copies()
 
+
+def _plain_shape_errors() -> bool:
+    """Give a mismatched slice assignment in a kernel numba's plain message, not the formatted one.
+
+    Every array assignment ``a[i] = b`` in a kernel carries a shape check. On a mismatch numba 0.68's CPU target
+    raises ``ValueError("cannot assign slice of shape (2, 3) from input of shape (4,)")``, and formatting
+    those shapes compiles numba's whole string library (``str`` of integers, ``join``, f-string concatenation,
+    code points) in every process that compiles such a kernel: in the pendulum experiment 6 s of its 9 s of
+    compiling numba's own functions, a fifth of its first run (numba compile events, 2026-12-16,
+    docs/architecture.md, "Cold and warm runs"). Here the check raises numba's own message for targets
+    without strings, ``ValueError("cannot assign slice from input of different size")``: only that message
+    changes, not when it is raised, and no correct kernel ever reaches it (a shape mismatch is a bug, and
+    the pure-Python twin of the kernel names the shapes). The compiled code of every other path is the same.
+    ``NANOCTL_NUMBA_SHAPE_ERRORS=numba`` keeps numba's message; another numba without this hook is left
+    alone. Applied once at import, before anything compiles. Returns whether it applied.
+    """
+    if os.environ.get("NANOCTL_NUMBA_SHAPE_ERRORS", "").strip().lower() == "numba":
+        return False
+    try:
+        from numba.core.extending import overload
+        from numba.np import arrayobj
+        original = arrayobj.raise_with_shape_context
+    except (ImportError, AttributeError):
+        return False
+    if getattr(original, "_nanoctl_plain", False):
+        return True
+
+    def raise_with_shape_context(src_shapes, index_shape):  # the stub numba's slice assignment resolves
+        raise NotImplementedError
+
+    @overload(raise_with_shape_context)
+    def _plain(src_shapes, index_shape):
+        def impl(src_shapes, index_shape):
+            raise ValueError("cannot assign slice from input of different size")
+        return impl
+
+    raise_with_shape_context._nanoctl_plain = True  # type: ignore[attr-defined]
+    arrayobj.raise_with_shape_context = raise_with_shape_context
+    return True
+
+
+_PLAIN_SHAPE_ERRORS = _plain_shape_errors()
+
 #: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run, in one
 #: process [s] (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine: 118 - 39 s one
 #: experiment at a time; 60 - 20 s with two at a time, i.e. 40 s per lane); the notice quotes it per lane.
