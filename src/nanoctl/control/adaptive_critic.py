@@ -53,7 +53,7 @@ Deviations (configurable, all listed in the report):
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,10 +64,34 @@ from nanoctl.nn.approximator import hidden_into, random_input_weights
 
 __all__ = ["AdaptiveCriticConfig", "AdaptiveCriticState", "init", "step", "ac_features", "ac_features_into",
            "ac_act_and_learn",
-           "MAPPINGS", "CRITIC_RULES"]
+           "MAPPINGS", "CRITIC_RULES", "CriticMap", "CriticHyper"]
 
 MAPPINGS = {"as_printed": 0, "filtered": 1}
 CRITIC_RULES = {"as_printed": 0, "residual_gradient": 1}
+
+
+class CriticMap(NamedTuple):
+    """The feature map the kernels read (:meth:`AdaptiveCriticConfig.map_params`), Eq. (1), (5) and (8), paper 5."""
+
+    mapping: int  # MAPPINGS: 0 as printed, 1 the filtered error
+    lam: float  # [s] lambda of the filtered error
+    dt: float  # [s] sample time T
+    wrap: bool  # wrap the position error to [-pi, pi)
+
+
+class CriticHyper(NamedTuple):
+    """The learning settings the kernels read (:meth:`AdaptiveCriticConfig.hyper`), Sec. III, paper 5."""
+
+    alpha_a: float  # action rate, Eq. (28), paper 5
+    alpha_c: float  # critic rate, Eq. (24), paper 5
+    gamma: float  # discount, Eq. (2), paper 5
+    l1: float  # Eq. (28), paper 5
+    Q: float  # stage cost weights, Eq. (3), paper 5
+    R: float
+    jbar_weight: float  # weight of J in (28) (1 as printed)
+    critic_rule: int  # CRITIC_RULES: 0 as printed, 1 residual gradient
+    anti_windup: bool
+    kv: float  # damping of the filtered-error mapping
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -124,14 +148,17 @@ class AdaptiveCriticConfig:
         """Length of the critic input: n m with n = 2."""
         return 2 * self.m
 
-    def map_params(self) -> NDArray[np.float64]:
-        """``[mapping, lam, dt, wrap_angle]`` for kernels."""
-        return np.array([MAPPINGS[self.mapping], self.lam, self.dt, 1.0 if self.wrap_angle else 0.0])
+    def map_params(self) -> CriticMap:
+        """The feature map's settings, by name, for the kernels."""
+        return CriticMap(mapping=MAPPINGS[self.mapping], lam=float(self.lam), dt=float(self.dt),
+                         wrap=bool(self.wrap_angle))
 
-    def hyper(self) -> NDArray[np.float64]:
-        """``[alpha_a, alpha_c, gamma, l1, Q, R, jbar_weight, critic_rule, anti_windup, kv]`` for kernels."""
-        return np.array([self.alpha_a, self.alpha_c, self.gamma, self.l1, self.Q, self.R, self.jbar_weight,
-                         CRITIC_RULES[self.critic_rule], 1.0 if self.anti_windup else 0.0, self.kv])
+    def hyper(self) -> CriticHyper:
+        """The learning settings, by name, for the kernels."""
+        return CriticHyper(alpha_a=float(self.alpha_a), alpha_c=float(self.alpha_c), gamma=float(self.gamma),
+                           l1=float(self.l1), Q=float(self.Q), R=float(self.R), jbar_weight=float(self.jbar_weight),
+                           critic_rule=CRITIC_RULES[self.critic_rule], anti_windup=bool(self.anti_windup),
+                           kv=float(self.kv))
 
     def u_bound(self) -> NDArray[np.float64]:
         """Bound per channel as an array of length m."""
@@ -178,7 +205,7 @@ def ac_features_into(mp, y, v, ref, s, xc, e_n, e_y):
     ``e_n(k)`` (Eq. (5), paper 5) and the output error ``e_y = y - y_d`` used in r(k).
     """
     m = y.shape[0]
-    mapping, lam, dt, wrap = int(mp[0]), mp[1], mp[2], mp[3] > 0.5
+    mapping, lam, dt, wrap = mp.mapping, mp.lam, mp.dt, mp.wrap
     for i in range(m):
         yd, vd, yd1, yd2 = ref[i], ref[m + i], ref[2 * m + i], ref[3 * m + i]
         ey = y[i] - yd
@@ -222,10 +249,10 @@ def ac_act_and_learn(hp, u_max, Va, Vc, Wa, Wc, phi_a_prev, phi_c_prev, e_prev, 
     ``(J(k), r(k), e_c(k))`` and writes the applied (saturated) control to ``u_out``.
     ``phi_c`` (n_c), optional, is a work buffer for the critic's hidden layer (allocated when omitted).
     """
-    alpha_a, alpha_c, gamma, l1, Q, R, jw = hp[0], hp[1], hp[2], hp[3], hp[4], hp[5], hp[6]
-    rule = int(hp[7])
-    aw = hp[8] > 0.5
-    kv = hp[9]
+    alpha_a, alpha_c, gamma, l1, Q, R, jw = hp.alpha_a, hp.alpha_c, hp.gamma, hp.l1, hp.Q, hp.R, hp.jbar_weight
+    rule = hp.critic_rule
+    aw = hp.anti_windup
+    kv = hp.kv
     m = e_n.shape[0]
     na = Wa.shape[0]
     nc = Wc.shape[0]

@@ -51,6 +51,7 @@ first build the 53 N m gravity torque; the fixed feedback (kv = 300) that holds 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,9 +61,25 @@ from nanoctl.control.model_learning_critic import rls_step  # the pendulum desig
 from nanoctl.errors import ConfigError
 from nanoctl.numerics.integrators import rk4_zoh_into
 
-__all__ = ["N_FEATURES", "ArmModelLearningConfig", "arm_loop", "run_trial"]
+__all__ = ["N_FEATURES", "ArmModelLearningConfig", "ArmHyper", "arm_loop", "run_trial"]
 
 N_FEATURES = 5  # length of phi = [1, q1, q2, tau1/u_max, tau2/u_max]
+
+
+
+class ArmHyper(NamedTuple):
+    """The settings :func:`arm_loop` reads (:meth:`ArmModelLearningConfig.hyper`); fields as in the config."""
+
+    dt: float  # [s] sample time T
+    u_max: float  # [N m] per joint
+    Q: float  # Eq. (3), paper 5
+    R: float  # Eq. (3), paper 5
+    settle_steps: int  # k_s = round(settle_time / T)
+    hold_weight: float
+    forgetting: float
+    model_tol: float
+    observer_gain: float  # L
+    critic_on: bool
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -99,11 +116,12 @@ class ArmModelLearningConfig:
         if not 0 < self.observer_gain < 2:
             raise ConfigError(f"ArmModelLearningConfig: `observer_gain` must be in (0, 2), got {self.observer_gain}.")
 
-    def hyper(self) -> NDArray[np.float64]:
-        """``[dt, u_max, Q, R, k_s, hold_weight, forgetting, model_tol, L, critic_on]``."""
-        return np.array([self.dt, self.u_max, self.Q, self.R, float(round(self.settle_time / self.dt)),
-                         self.hold_weight, self.forgetting, self.model_tol, self.observer_gain,
-                         1.0 if self.critic_on else 0.0])
+    def hyper(self) -> ArmHyper:
+        """The settings, by name, for :func:`arm_loop`."""
+        return ArmHyper(dt=float(self.dt), u_max=float(self.u_max), Q=float(self.Q), R=float(self.R),
+                        settle_steps=int(round(self.settle_time / self.dt)), hold_weight=float(self.hold_weight),
+                        forgetting=float(self.forgetting), model_tol=float(self.model_tol),
+                        observer_gain=float(self.observer_gain), critic_on=bool(self.critic_on))
 
     def with_(self, **changes) -> ArmModelLearningConfig:
         """``dataclasses.replace`` shorthand."""
@@ -244,9 +262,9 @@ def arm_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, X, U, Xhat
     Replans (N,) (1 where the critic was recomputed) and ModelErr (N,) (|one-step prediction error of q'|).
     W, P hold the final model. Returns the steps done.
     """
-    dt, us, Q, R = hp[0], hp[1], hp[2], hp[3]
-    k_s, w_hold, lam, model_tol = int(hp[4]), hp[5], hp[6], hp[7]
-    Lo, critic_on = hp[8], hp[9] > 0.5
+    dt, us, Q, R = hp.dt, hp.u_max, hp.Q, hp.R
+    k_s, w_hold, lam, model_tol = hp.settle_steps, hp.hold_weight, hp.forgetting, hp.model_tol
+    Lo, critic_on = hp.observer_gain, hp.critic_on
     n_steps = U.shape[0]
     n_plan = max(k_s, 1)
     Ktab = np.zeros((n_plan, 2, 4))  # the critic's greedy gains K_k up to the settling step

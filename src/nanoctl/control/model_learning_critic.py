@@ -60,6 +60,7 @@ the printed structure the critic cannot reach the action (docs/paper5.md).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,9 +69,31 @@ from nanoctl._jit import kernel
 from nanoctl.errors import ConfigError
 from nanoctl.sim.integrators import rk4_step_into
 
-__all__ = ["ModelLearningCriticConfig", "critic_grid", "critic_tables", "mlc_loop", "rls_step", "run_trial", "N_FEATURES"]
+__all__ = ["ModelLearningCriticConfig", "MLCHyper", "critic_grid", "critic_tables", "mlc_loop", "rls_step", "run_trial", "N_FEATURES"]
 
 N_FEATURES = 3  # length of phi(x, u)
+
+
+
+class MLCHyper(NamedTuple):
+    """The settings :func:`mlc_loop` reads (:meth:`ModelLearningCriticConfig.hyper`); fields as in the config."""
+
+    dt: float  # [s] sample time T
+    u_max: float  # [N m]
+    Q: float  # Eq. (3), paper 5
+    R: float  # Eq. (3), paper 5
+    gamma: float
+    n_u_sweep: int
+    n_u_act: int
+    max_sweeps: int
+    sweep_tol: float
+    forgetting: float
+    observer_gain: float  # L
+    critic_on: bool
+    boost_sweeps: int
+    boost_steps: int
+    eval_sweeps: int
+    model_tol: float
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -114,12 +137,15 @@ class ModelLearningCriticConfig:
         if self.max_sweeps < 0 or not 0 < self.forgetting <= 1 or not self.rls_p0 > 0:
             raise ConfigError("ModelLearningCriticConfig: need max_sweeps >= 0, forgetting in (0, 1], rls_p0 > 0.")
 
-    def hyper(self) -> NDArray[np.float64]:
-        """``[dt, u_max, Q, R, gamma, n_u_sweep, n_u_act, max_sweeps, sweep_tol, forgetting, L, critic_on,
-        boost_sweeps, boost_steps, eval_sweeps, model_tol]``."""
-        return np.array([self.dt, self.u_max, self.Q, self.R, self.gamma, self.n_u_sweep, self.n_u_act,
-                         self.max_sweeps, self.sweep_tol, self.forgetting, self.observer_gain,
-                         1.0 if self.critic_on else 0.0, self.boost_sweeps, self.boost_steps, self.eval_sweeps, self.model_tol])
+    def hyper(self) -> MLCHyper:
+        """The settings, by name, for :func:`mlc_loop`."""
+        return MLCHyper(dt=float(self.dt), u_max=float(self.u_max), Q=float(self.Q), R=float(self.R),
+                        gamma=float(self.gamma), n_u_sweep=int(self.n_u_sweep), n_u_act=int(self.n_u_act),
+                        max_sweeps=int(self.max_sweeps), sweep_tol=float(self.sweep_tol),
+                        forgetting=float(self.forgetting), observer_gain=float(self.observer_gain),
+                        critic_on=bool(self.critic_on), boost_sweeps=int(self.boost_sweeps),
+                        boost_steps=int(self.boost_steps), eval_sweeps=int(self.eval_sweeps),
+                        model_tol=float(self.model_tol))
 
     def with_(self, **changes) -> "ModelLearningCriticConfig":
         """``dataclasses.replace`` shorthand."""
@@ -401,11 +427,11 @@ def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, G, X, U
     (|one-step prediction error of omega|); W, P, V hold the final model and critic. ``G`` is the grid of
     :func:`critic_tables`. Returns the steps done.
     """
-    dt, u_max, Q, R, gamma = hp[0], hp[1], hp[2], hp[3], hp[4]
-    n_u_sweep, n_u_act, max_sweeps = int(hp[5]), int(hp[6]), int(hp[7])
-    tol, lam, Lo, critic_on = hp[8], hp[9], hp[10], hp[11] > 0.5
-    boost_sweeps, boost_steps, eval_sweeps = int(hp[12]), int(hp[13]), int(hp[14])
-    model_tol = hp[15]
+    dt, u_max, Q, R, gamma = hp.dt, hp.u_max, hp.Q, hp.R, hp.gamma
+    n_u_sweep, n_u_act, max_sweeps = hp.n_u_sweep, hp.n_u_act, hp.max_sweeps
+    tol, lam, Lo, critic_on = hp.sweep_tol, hp.forgetting, hp.observer_gain, hp.critic_on
+    boost_sweeps, boost_steps, eval_sweeps = hp.boost_sweeps, hp.boost_steps, hp.eval_sweeps
+    model_tol = hp.model_tol
     C = np.zeros(V.shape)
     ix = np.zeros((V.shape[0], V.shape[1], 2), dtype=np.int64)
     tw = np.zeros((V.shape[0], V.shape[1], 2))

@@ -25,7 +25,7 @@ Symbols: ``m`` outputs, ``n_o`` hidden units, ``W_o`` (n_o, m), ``V_o`` (3m + 1,
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,9 +35,22 @@ from nanoctl.errors import ConfigError
 from nanoctl.nn.approximator import hidden, nn_output, random_input_weights
 
 __all__ = ["NNObserverConfig", "NNObserverState", "init", "estimate", "learn", "obs_predict_correct", "obs_learn",
-           "obs_outputs", "KINDS"]
+           "obs_outputs", "KINDS", "ObserverHyper"]
 
 KINDS = {"as_printed": 0, "residual": 1}
+
+
+class ObserverHyper(NamedTuple):
+    """The observer settings its kernels read (:meth:`NNObserverConfig.hyper`), Sec. IV, paper 5."""
+
+    kind: int  # KINDS: 0 as printed, 1 residual
+    alpha_o: float  # learning rate, Eq. (52), paper 5
+    l2: float  # design gain l_2, Eq. (52), paper 5
+    L1: float  # position injection gain (residual)
+    L2: float  # velocity injection gain (residual)
+    b0: float  # nominal input gain (residual)
+    dt: float  # [s] sample time T
+    wrap: bool  # wrap the innovation to [-pi, pi)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -64,10 +77,11 @@ class NNObserverConfig:
         if self.kind == "residual" and not (0 < self.L1 < 2 and 0 < self.L2 < 4 - 2 * self.L1):
             raise ConfigError(f"NNObserverConfig: need 0 < L1 < 2 and 0 < L2 < 4 - 2 L1, got L1={self.L1}, L2={self.L2}.")
 
-    def hyper(self) -> NDArray[np.float64]:
-        """``[kind, alpha_o, l2, L1, L2, b0, dt, wrap]`` for kernels."""
-        return np.array([KINDS[self.kind], self.alpha_o, self.l2, self.L1, self.L2, self.b0, self.dt,
-                         1.0 if self.wrap_angle else 0.0])
+    def hyper(self) -> ObserverHyper:
+        """The settings, by name, for the kernels."""
+        return ObserverHyper(kind=KINDS[self.kind], alpha_o=float(self.alpha_o), l2=float(self.l2),
+                             L1=float(self.L1), L2=float(self.L2), b0=float(self.b0), dt=float(self.dt),
+                             wrap=bool(self.wrap_angle))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -92,7 +106,7 @@ def init(config: NNObserverConfig, rng: np.random.Generator, y0: NDArray[np.floa
 @kernel
 def obs_predict_correct(hpo, Vo, Wo, xhat, zprev, y):
     """Estimate x(k) from x^(k-1), u(k-1) (in ``zprev``) and y(k); updates ``xhat`` (and W_o for kind residual)."""
-    kind = int(hpo[0])
+    kind = hpo.kind
     m = y.shape[0]
     phi = hidden(Vo, zprev)
     out = nn_output(Wo, phi)
@@ -101,7 +115,7 @@ def obs_predict_correct(hpo, Vo, Wo, xhat, zprev, y):
             xhat[i] = zprev[m + i]  # Eq. (36), paper 5: x1^(k) = x2^(k-1)
             xhat[m + i] = out[i]  # Eq. (36), paper 5: x2^(k) = W_o^T phi_o(z^(k-1))
         return
-    alpha_o, L1, L2, b0, dt, wrap = hpo[1], hpo[3], hpo[4], hpo[5], hpo[6], hpo[7] > 0.5
+    alpha_o, L1, L2, b0, dt, wrap = hpo.alpha_o, hpo.L1, hpo.L2, hpo.b0, hpo.dt, hpo.wrap
     pn = 1.0
     for j in range(phi.shape[0]):
         pn += phi[j] * phi[j]
@@ -122,7 +136,7 @@ def obs_predict_correct(hpo, Vo, Wo, xhat, zprev, y):
 @kernel
 def obs_learn(hpo, Vo, Wo, xhat, zprev, y, u):
     """After u(k): Eq. (52), paper 5 (kind as printed); then store z^(k) = [x^(k), u(k)] in ``zprev``."""
-    kind = int(hpo[0])
+    kind = hpo.kind
     m = y.shape[0]
     n = xhat.shape[0]
     for i in range(n):
@@ -130,7 +144,7 @@ def obs_learn(hpo, Vo, Wo, xhat, zprev, y, u):
     for i in range(m):
         zprev[n + i] = u[i]
     if kind == 0:
-        alpha_o, l2 = hpo[1], hpo[2]
+        alpha_o, l2 = hpo.alpha_o, hpo.l2
         phi = hidden(Vo, zprev)
         out = nn_output(Wo, phi)
         for i in range(m):
@@ -145,9 +159,9 @@ def obs_outputs(hpo, xhat):
     m = xhat.shape[0] // 2
     yh = xhat[:m].copy()
     vh = xhat[m:].copy()
-    if int(hpo[0]) == 0:
+    if hpo.kind == 0:
         for i in range(m):
-            vh[i] = (xhat[m + i] - xhat[i]) / hpo[6]  # x2 = y + T y'  ->  y' = (x2 - x1) / T
+            vh[i] = (xhat[m + i] - xhat[i]) / hpo.dt  # x2 = y + T y'  ->  y' = (x2 - x1) / T
     return yh, vh
 
 

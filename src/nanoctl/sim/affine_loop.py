@@ -69,7 +69,7 @@ def run_affine_loop(dyn, dyn_into, p, x0, dt, substeps, refs, dist, dist_mode, x
     zprev = np.zeros(3 * m)
     for i in range(2 * m):
         zprev[i] = xhat0[i]
-    wrap = mp[3] > 0.5
+    wrap = mp.wrap
     y = np.empty(m)
     yh = np.empty(m)
     vh = np.empty(m)
@@ -95,10 +95,10 @@ def run_affine_loop(dyn, dyn_into, p, x0, dt, substeps, refs, dist, dist_mode, x
             yo, vo = obs_outputs(hpo, xhat)
             for i in range(m):
                 # residual observer: the measured position is used as it is
-                yh[i] = yo[i] if int(hpo[0]) == 0 else y[i]
+                yh[i] = yo[i] if hpo.kind == 0 else y[i]
                 vh[i] = vo[i]
             for i in range(2 * m):
-                Xhat[k, i] = xhat[i] if int(hpo[0]) == 0 else (yh[i] if i < m else vh[i - m])
+                Xhat[k, i] = xhat[i] if hpo.kind == 0 else (yh[i] if i < m else vh[i - m])
         else:
             for i in range(m):
                 yh[i] = y[i]
