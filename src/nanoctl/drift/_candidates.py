@@ -13,7 +13,8 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 
-__all__ = ["find_candidates", "verify_candidates", "neighbourhoods", "parabolic", "signed"]
+__all__ = ["find_candidates", "verify_candidates", "neighbourhoods", "parabolic", "signed", "match_evidence",
+           "verify_by_match", "MATCH_Z"]
 
 
 @kernel
@@ -232,3 +233,143 @@ def parabolic(nbh: NDArray[np.float64]) -> NDArray[np.float64]:
             d = np.where(den < 0, 0.5 * (m - p) / den, 0.0)
         out[:, ax] = np.clip(d, -0.5, 0.5)
     return out
+
+
+@kernel
+def match_evidence(prev, cur, dy, dx, T, r0s, c0s, by, bx, pos, neg, cnt, nneg):
+    """Local correlation of ``cur`` and ``prev`` moved by the integer shift ``(dy, dx)``, summed per block core.
+
+    For each pixel of block ``b``'s core (``cur[r0:r0+by, c0:c0+bx]``) inside the overlap, the correlation over
+    the ``T x T`` window about it (clipped to the overlap; box sums of integral images),
+    ``rho = 2 sum(a p) / sum(a^2 + p^2)`` with ``a = cur[y, x]``, ``p = prev[y - dy, x - dx]``, adds ``rho^2`` to
+    ``pos[b]`` (``rho > 0``) or to ``neg[b]`` (``rho < 0``; ``nneg[b]`` counts those pixels); ``cnt[b]``
+    counts all. Returns the number of pixels evaluated.
+    """
+    R, C = prev.shape
+    y0 = max(0, dy)
+    y1 = min(R, R + dy)
+    x0 = max(0, dx)
+    x1 = min(C, C + dx)
+    h = y1 - y0
+    w = x1 - x0
+    nb = r0s.shape[0]
+    for b in range(nb):
+        pos[b] = 0.0
+        neg[b] = 0.0
+        cnt[b] = 0.0
+        nneg[b] = 0.0
+    if h < 2 or w < 2:
+        return 0.0
+    # integral images over the overlap: S[i, j] = sum of the products in rows < i and columns < j
+    Sab = np.zeros((h + 1, w + 1))
+    Sden = np.zeros((h + 1, w + 1))
+    for i in range(h):
+        cr = cur[y0 + i, x0:x1]
+        pr = prev[y0 + i - dy, x0 - dx:x1 - dx]
+        ra = 0.0
+        rd = 0.0
+        for j in range(w):
+            a = np.float64(cr[j])
+            p = np.float64(pr[j])
+            ra += a * p
+            rd += a * a + p * p
+            Sab[i + 1, j + 1] = Sab[i, j + 1] + ra
+            Sden[i + 1, j + 1] = Sden[i, j + 1] + rd
+    hh = T // 2
+    total = 0.0
+    for b in range(nb):
+        ya = max(r0s[b], y0)
+        yb = min(r0s[b] + by, y1)
+        xa = max(c0s[b], x0)
+        xb = min(c0s[b] + bx, x1)
+        sp = 0.0
+        sn = 0.0
+        n = 0.0
+        nn = 0.0
+        for y in range(ya, yb):
+            u0 = max(0, y - y0 - hh)
+            u1 = min(h, y - y0 - hh + T)
+            for x in range(xa, xb):
+                v0 = max(0, x - x0 - hh)
+                v1 = min(w, x - x0 - hh + T)
+                sd = Sden[u1, v1] - Sden[u0, v1] - Sden[u1, v0] + Sden[u0, v0]
+                if not sd > 0.0:
+                    continue
+                r = 2.0 * (Sab[u1, v1] - Sab[u0, v1] - Sab[u1, v0] + Sab[u0, v0]) / sd
+                if r > 0.0:
+                    sp += r * r
+                else:
+                    sn += r * r
+                    nn += 1.0
+                n += 1.0
+        pos[b] = sp
+        neg[b] = sn
+        cnt[b] = n
+        nneg[b] = nn
+        total += n
+    return total
+
+
+#: z-score of the per-block match test of :func:`verify_by_match` (a one-sided 4-sigma test of the symmetric null)
+MATCH_Z = 4.0
+
+
+def _evidence(prev, cur, d, r0s, c0s, block, window, z, bufs):
+    """``M`` of the integer shift ``d`` over all block cores and the blocks that match there (:func:`verify_by_match`)."""
+    pos, neg, cnt, nneg = bufs
+    if not match_evidence(prev, cur, int(d[0]), int(d[1]), int(window), r0s, c0s, int(block[0]), int(block[1]),
+                          pos, neg, cnt, nneg) > 0:
+        return -np.inf, np.zeros(r0s.shape[0], dtype=bool)
+    sigma2 = neg.sum() / max(nneg.sum(), 1.0)  # E[rho^2 | rho < 0]: the null's variance
+    ok = cnt > 0
+    c = np.where(ok, cnt, 1.0)
+    # one-sided z-sigma test of M_b against the null spread sigma^2 sqrt(3 / n_w), n_w = n / T^2 windows
+    matched = ok & ((pos - neg) / c > z * sigma2 * np.sqrt(3.0 * window * window / c))
+    return float((pos.sum() - neg.sum()) / cnt.sum()), matched
+
+
+def verify_by_match(prev: NDArray[np.float32], cur: NDArray[np.float32], cands: list[tuple[int, int]],
+                    r0s: NDArray[np.int64], c0s: NDArray[np.int64], block: tuple[int, int], window: int, *,
+                    climb: bool = False, z: float = MATCH_Z) -> tuple[tuple[int, int] | None, NDArray[np.bool_], float]:
+    """The integer shift among ``cands`` at which most of the image matches, and the blocks that match there.
+
+    Beyond the paper. The local correlation ``rho`` over ``T x T`` windows (:func:`match_evidence`) is ``rho > 0``
+    where the content only moved and symmetric about 0 where it is unrelated (new content, or a lattice moved by
+    the wrong period, which meets as many anti-phase as in-phase pieces). The evidence of a shift is
+
+        M = mean(rho^2 [rho > 0]) - mean(rho^2 [rho < 0])
+
+    (0 under that null; otherwise about the matched fraction of the area, weighted by ``rho^2``); the candidate
+    with the largest ``M`` over all block cores wins (``climb``: then moved to the local maximum of ``M`` over the
+    8 neighbours, step by step). A block matches there when its own ``M_b`` passes a one-sided ``z``-sigma test
+    of the null: per independent window ``rho^2 sign(rho)`` has mean 0 and variance ``E[rho^4] = 3 sigma^4`` for
+    ``rho ~ N(0, sigma^2)``, so over ``n_w = n / T^2`` windows ``M_b`` spreads by ``sigma^2 sqrt(3 / n_w)``;
+    ``sigma^2 = E[rho^2 | rho < 0]`` is measured on the negative values of the whole image at that shift (which
+    content that only moved hardly ever gives).
+
+    Returns
+    -------
+    best : (int, int) or None
+        The winning shift [px] (None when no candidate overlaps).
+    matched : ndarray of bool, shape (n_blocks,)
+        The blocks that match there.
+    evidence : float
+        Its ``M``.
+    """
+    nb = r0s.shape[0]
+    bufs = tuple(np.empty(nb) for _ in range(4))
+    seen: dict[tuple[int, int], tuple[float, NDArray[np.bool_]]] = {}
+
+    def score(d):
+        if d not in seen:
+            seen[d] = _evidence(prev, cur, d, r0s, c0s, block, window, z, bufs)
+        return seen[d][0]
+
+    best = max(((int(a), int(b)) for a, b in cands), key=score, default=None)
+    if best is None or not np.isfinite(seen[best][0]):
+        return None, np.zeros(nb, dtype=bool), -np.inf
+    while climb:
+        nxt = max(((best[0] + u, best[1] + v) for u in (-1, 0, 1) for v in (-1, 0, 1)), key=score)
+        climb = nxt != best and score(nxt) > score(best)
+        best = nxt if climb else best
+    return best, seen[best][1], seen[best][0]

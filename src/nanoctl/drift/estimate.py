@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from nanoctl.drift._candidates import verify_by_match
 from nanoctl.drift._graph import solve_graph
 from nanoctl.drift._masked import refine_masked
 from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
@@ -81,6 +82,13 @@ class EstimatorParams:
     match_window : int or None  [px]
         Side of the sliding window of that local correlation; None: a quarter of the block's smaller side
         (16 px for the paper's 64 px blocks).
+    verify_match : bool
+        With ``masked_refine``, verify the integer cell of a pair whose inlier blocks disagree by more than a
+        pixel, and measure a pair whose blocks find no common peak, by the matched area of the whole image at
+        each candidate integer shift (:func:`~nanoctl.drift._candidates.verify_by_match`; beyond the paper): on
+        periodic texture (the Si(7x7) lattice) a wrong peak one period or a few pixels away can win in every
+        block, and where 70 % of the area changed no single block may see the 30 % that did not
+        (docs/drift.md, "Lattice aliases").
     refine_max_pixels : int
         The refinement uses at most this many pixels: the central rows of a larger frame (its cost, three
         whole-image FFTs, grows with the area; 2^17 = 256 x 512, half of a 512 x 512 frame; docs/drift.md).
@@ -133,6 +141,7 @@ class EstimatorParams:
     local_radius: int = 3
     masked_refine: bool = True
     match_window: int | None = None
+    verify_match: bool = True
     refine_max_pixels: int = 2**17
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
@@ -292,7 +301,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
                prev_offset: tuple[int, int] = (0, 0), fields: list | None = None,
                prev_fft: dict | None = None, cur_offset: tuple[int, int] = (0, 0),
-               expect: tuple[float, float] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
+               expect: tuple[float, float] | None = None, starts: tuple[tuple[int, int], ...] = ()
+               ) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair).
 
     ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
@@ -301,7 +311,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     (key ``"F"``) the previous frame's whole-image ``rfft2`` for the residual iteration, filled when empty.
     ``cur_offset`` moves the current frame's windows and ``expect`` (a predicted displacement) limits each
     block's peak search to ``params.local_radius`` px around it (see
-    :func:`~nanoctl.drift.phase_correlation.block_motion`).
+    :func:`~nanoctl.drift.phase_correlation.block_motion`). ``starts`` are further integer displacements [px]
+    (a prediction) that the match verification tries when the blocks find no common peak.
     """
     coarse = (0, 0)
     if offset is not None:
@@ -325,6 +336,14 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     n_rej = int(usable.sum()) - n_used
     need = min_inliers(lay.n_blocks, p)
     nan2 = np.full(2, np.nan)
+    check = p.verify_match and p.subpixel and p.masked_refine
+    if n_used < need and check and offset is None and p.coarse:
+        # no common peak in enough blocks: the whole image decides between the coarse stage's shift, the caller's
+        # prediction and the blocks' own votes (the best of them moved to the local maximum of the matched area)
+        r = _verified_pair(ga, gb, lay, p, bf, usable, [coarse, *starts, *_modes(v[usable])], coarse, prev_fft,
+                           climb=True)
+        if r is not None:
+            return r, bf.cur_spectra
     if n_used < need:
         msg = (f"no usable texture: {n_used} of {lay.n_blocks} blocks matched (need {need}); "
                "blank frame, tip lost or scene changed")
@@ -360,17 +379,25 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                                   around, upsample=min(p.upsample, 20) if p.masked_refine else p.upsample,
                                   shape=lay.search)
         shift = np.array([dy, dx])
+        vi = v[inl]
+        if check and np.any(np.abs(vi - np.median(vi, axis=0)) > 1):
+            # the inliers disagree on the integer cell (a lattice alias, or noise peaks that the robust rejection
+            # let through): the matched area of the whole image picks among the cells around the block estimate
+            # and the inliers' own votes (then its local maximum), and the pair is measured there
+            fy, fx = int(np.floor(shift[0])), int(np.floor(shift[1]))
+            cells = [(fy + u, fx + w) for u in (0, 1) for w in (0, 1)] + _modes(vi)
+            r = _verified_pair(ga, gb, lay, p, bf, usable, cells, coarse, prev_fft, climb=True)
+            if r is None:
+                r = PairResult(nan2, False, lay.n_blocks, 0, int(usable.sum()), n_blank, 0.0, coarse, bf.vectors,
+                               np.zeros(lay.n_blocks, dtype=bool), lay.centres,
+                               "inlier blocks disagree with the matched area of the image")
+            return r, bf.cur_spectra
         if p.masked_refine:
             # the pixels that still match decide the sub-pixel displacement (beyond the paper): the block windows
             # mix unchanged and new content. It replaces the residual iteration below (whose job, removing the
             # static windows' pull, the whole-image exact shift does too) unless it declines
             # at most ``refine_max_pixels``: the central rows (whole scan lines) of larger frames
-            R, C = ga.shape
-            rows = min(R, max(8, p.refine_max_pixels // C))
-            r0 = (R - rows) // 2
-            r = refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
-                              window=p.match_window or max(4, min(lay.block) // 4),
-                              cache=prev_fft.setdefault("masked", {}) if prev_fft is not None else {})
+            r = _masked(ga, gb, shift, lay, p, prev_fft)
             if r is not None:
                 shift, iterations = np.array(r), 0
         if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
@@ -390,6 +417,75 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         shift = mean
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, n_blank, quality, coarse, bf.vectors, inl,
                       lay.centres), bf.cur_spectra
+
+
+def _window(lay: BlockLayout, p: EstimatorParams) -> int:
+    """Side [px] of the local-correlation window of the masked refinement and of the match verification."""
+    return p.match_window or max(4, min(lay.block) // 4)
+
+
+def _masked(ga: NDArray[np.float32], gb: NDArray[np.float32], shift, lay: BlockLayout, p: EstimatorParams,
+            prev_fft: dict | None) -> tuple[float, float] | None:
+    """:func:`~nanoctl.drift._masked.refine_masked` from ``shift`` on at most ``refine_max_pixels``: the central rows
+    (whole scan lines) of larger frames."""
+    R, C = ga.shape
+    rows = min(R, max(8, p.refine_max_pixels // C))
+    r0 = (R - rows) // 2
+    return refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
+                         window=_window(lay, p), cache=prev_fft.setdefault("masked", {}) if prev_fft is not None else {})
+
+
+def _modes(vectors: NDArray[np.float64], n: int = 3) -> list[tuple[int, int]]:
+    """The ``n`` integer vectors most blocks voted for (at least two votes each), most votes first."""
+    vv = vectors[np.all(np.isfinite(vectors), axis=1)].astype(np.int64)
+    if vv.shape[0] < 2:
+        return []
+    u, c = np.unique(vv, axis=0, return_counts=True)
+    order = np.argsort(-c, kind="stable")[:n]
+    return [(int(u[i, 0]), int(u[i, 1])) for i in order if c[i] >= 2]
+
+
+def _verified_pair(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams, bf,
+                   usable: NDArray[np.bool_], cands: list[tuple[int, int]], coarse: tuple[int, int],
+                   prev_fft: dict | None, *, climb: bool) -> PairResult | None:
+    """The pair measured at the candidate integer shift with the largest matched area (beyond the paper).
+
+    The blocks that match there (:func:`~nanoctl.drift._candidates.verify_by_match`) are the inliers, and the
+    inlier rule applies to them (None when fewer); the sub-pixel displacement is the upsampled-DFT peak of their
+    cross-power within 0.75 px of that shift, then the masked refinement; ``quality`` is that combined peak.
+    """
+    best, matched, _ = verify_by_match(ga, gb, cands, lay.core_r0, lay.core_c0, lay.block, _window(lay, p),
+                                       climb=climb)
+    if best is None:
+        return None
+    # a block matches at that shift when its local correlation passes the test of verify_by_match, or when its own
+    # verified peak (peak ratio >= min_peak_ratio) lies within a pixel of it: where the unrelated content is itself
+    # structured (lattice pieces pasted at random phases) the null spreads widely and the first test alone is weak
+    with np.errstate(invalid="ignore"):
+        near = usable & np.all(np.abs(bf.vectors - np.array(best)) <= 1, axis=1)
+    matched = matched | near
+    n_used = int(matched.sum())
+    if n_used < min_inliers(lay.n_blocks, p):
+        return None
+    sel = np.nonzero(matched)[0]
+    dy, dx, q = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
+                              (float(best[0]), float(best[1])), upsample=20, shape=lay.search)
+    shift = np.array([dy, dx])
+    # the start (the cross-power of whole windows, 70 % of whose content may be new) can be a few tenths of a pixel
+    # off, and the refinement's mask and energy term are taken about its start: it is run again from its own result
+    # while that moves (on the Si(7x7) pairs of tests/drift, 0.18-0.25 px after one run, 0.02-0.16 after three)
+    for _ in range(3):
+        r = _masked(ga, gb, shift, lay, p, prev_fft)
+        if r is None:
+            break
+        step, shift = np.abs(np.array(r) - shift).max(), np.array(r)
+        if step < 0.01:
+            break
+    vectors = bf.vectors.copy()
+    vectors[matched] = best
+    n_rej = int((usable & ~matched).sum())
+    return PairResult(shift, True, lay.n_blocks, n_used, n_rej, lay.n_blocks - n_used - n_rej, float(q), coarse,
+                      vectors, matched, lay.centres, "verified by the matched area of the image")
 
 
 def _thinned(inl: NDArray[np.bool_], lay: BlockLayout, need: int) -> NDArray[np.bool_]:
@@ -649,7 +745,8 @@ class _Linker:
             if not r.valid or r.n_used < self._strong():
                 r = None
         if r is None:
-            r = self._block_pair(i, j, None)
+            near = () if pred is None else ((int(np.round(pred[0])), int(np.round(pred[1]))),)
+            r = self._block_pair(i, j, None, near)
         if not r.valid and p.retry_smooth_px > 0:
             p2 = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
             for n in (i, j):
@@ -663,15 +760,16 @@ class _Linker:
             self.linked.update((i, j))
         return r
 
-    def _block_pair(self, i: int, j: int, offset: tuple[int, int] | None) -> PairResult:
-        """One measurement of ``j`` against ``i``, reusing and keeping the block spectra of both frames."""
+    def _block_pair(self, i: int, j: int, offset: tuple[int, int] | None, starts: tuple = ()) -> PairResult:
+        """One measurement of ``j`` against ``i``, reusing and keeping the block spectra of both frames (``starts``:
+        see :func:`_pair_core`)."""
         fields: list = []
         cached = self.spectra.get(i, {})
         po = offset if offset is not None and offset in cached else (0, 0)
         p = self.p if not (i == j - 1 and i != self.key) else self.p_neighbour
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=cached.get(po),
                            cur_spectra=self.spectra.get(j, {}).get((0, 0)), offset=offset, prev_offset=po,
-                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}))
+                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}), starts=starts)
         self.spectra.setdefault(j, {})[(0, 0)] = cs
         bf = fields[0]
         off = (int(r.coarse[0]), int(r.coarse[1]))
