@@ -219,6 +219,10 @@ class PairResult:
     centres : ndarray, shape (n_blocks, 2)  [px]
         Block centres ``(row, col)``.
     message : str
+    verified : bool
+        Measured at the integer shift that the matched area of the whole image chose, after the blocks disagreed
+        or found no common peak (``EstimatorParams.verify_match``): a sequence then also measures the frame
+        against its previous frame, since such a pair is less precise than one the blocks agree on.
     """
 
     shift: NDArray[np.float64]
@@ -233,6 +237,7 @@ class PairResult:
     inliers: NDArray[np.bool_]
     centres: NDArray[np.float64]
     message: str = ""
+    verified: bool = False
 
 
 def check_frames(frames: ArrayLike | list, *, where: str = "frames") -> list[NDArray[np.float64]]:
@@ -451,8 +456,8 @@ def _verified_pair(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockL
     """The pair measured at the candidate integer shift with the largest matched area (beyond the paper).
 
     The blocks that match there (:func:`~nanoctl.drift._candidates.verify_by_match`) are the inliers, and the
-    inlier rule applies to them (None when fewer); the sub-pixel displacement is the upsampled-DFT peak of their
-    cross-power within 0.75 px of that shift, then the masked refinement; ``quality`` is that combined peak.
+    inlier rule applies to them (None when fewer); the sub-pixel displacement is the masked refinement from that
+    shift; ``quality`` is the median phase-correlation peak of the blocks whose own peak lies within a pixel of it.
     """
     best, matched, _ = verify_by_match(ga, gb, cands, lay.core_r0, lay.core_c0, lay.block, _window(lay, p),
                                        climb=climb)
@@ -467,25 +472,26 @@ def _verified_pair(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockL
     n_used = int(matched.sum())
     if n_used < min_inliers(lay.n_blocks, p):
         return None
-    sel = np.nonzero(matched)[0]
-    dy, dx, q = refine_blocks(bf.prev_spectra, sel, bf.cur_spectra, sel, bf.mag[sel], bf.offsets[sel],
-                              (float(best[0]), float(best[1])), upsample=20, shape=lay.search)
-    shift = np.array([dy, dx])
-    # the start (the cross-power of whole windows, 70 % of whose content may be new) can be a few tenths of a pixel
-    # off, and the refinement's mask and energy term are taken about its start: it is run again from its own result
-    # while that moves (on the Si(7x7) pairs of tests/drift, 0.18-0.25 px after one run, 0.02-0.16 after three)
-    for _ in range(3):
+    # the masked refinement starts at the verified integer shift itself (it converges from within a pixel): the
+    # upsampled cross-power of whole windows, 70 % of whose content may be new, was measured to start it up to a
+    # pixel off (Si(7x7), seed 1, frames 9 -> 10: (1.54, -1.75) for the truth (0.75, -0.66)); the mask and the
+    # energy term are taken about the start, so it is run again from its own result while that moves
+    shift = np.array([float(best[0]), float(best[1])])
+    for _ in range(4):
         r = _masked(ga, gb, shift, lay, p, prev_fft)
-        if r is None:
-            break
+        if r is None or np.abs(np.array(r) - best).max() > 1:
+            break  # declined, or it left the verified shift's pixel
         step, shift = np.abs(np.array(r) - shift).max(), np.array(r)
         if step < 0.01:
             break
+    if np.all(shift == np.array(best)):
+        return None  # the refinement declined at once: no sub-pixel displacement
+    q = float(np.median(bf.peak[near])) if near.any() else 0.0
     vectors = bf.vectors.copy()
     vectors[matched] = best
     n_rej = int((usable & ~matched).sum())
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, lay.n_blocks - n_used - n_rej, float(q), coarse,
-                      vectors, matched, lay.centres, "verified by the matched area of the image")
+                      vectors, matched, lay.centres, "verified by the matched area of the image", True)
 
 
 def _thinned(inl: NDArray[np.bool_], lay: BlockLayout, need: int) -> NDArray[np.bool_]:
@@ -806,29 +812,34 @@ class _Linker:
             self.pairs.append(None)
             return k
         strong = self._strong()
+
+        def is_strong(r: PairResult) -> bool:
+            # a verified pair (its blocks disagreed) is less precise: the previous frame is measured too
+            return r.valid and r.n_used >= strong and not r.verified
+
         # frames predicted (from the previous frame's provisional drift) to overlap k too little are not measured
         # against it: a match there could only be an artefact (fixed scan pattern, a lattice alias)
         rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
         found = [(self.key, rk)] if rk.valid else []
         rp = None
-        if k - 1 != self.key and not (rk.valid and rk.n_used >= strong):
+        if k - 1 != self.key and not is_strong(rk):
             rp = self._measure(k - 1, k)
             if rp.valid:
                 found.append((k - 1, rp))
-        if not rk.valid or rk.n_used < strong:
+        if not is_strong(rk):
             # the keyframe does not match (well): measure directly against the keyframes before it
             for o in [x for x in reversed(self.keys) if x not in (self.key, k - 1) and x in self.grads
                       and self._may_overlap(x, k)][:p.old_keyframes]:
                 ro = self._measure(o, k)
                 if ro.valid:
                     found.append((o, ro))
-                    if ro.n_used >= strong:
+                    if is_strong(ro):
                         break
         best_ref, best = (-1, None)
         if found:
-            best_ref, best = (self.key, rk) if rk.valid and rk.n_used >= strong else max(
-                found, key=lambda x: x[1].n_used)
-        if rk.valid and rk.n_used >= strong:
+            best_ref, best = (self.key, rk) if is_strong(rk) else max(
+                found, key=lambda x: (is_strong(x[1]), x[1].n_used))
+        if is_strong(rk):
             if self.key_ref is None:
                 self.key_ref = (rk.n_used, rk.quality)
             dy, dx = rk.shift
@@ -840,7 +851,7 @@ class _Linker:
             if (overlap < p.reanchor_overlap or rk.n_used < p.reanchor_fraction * ref_n
                     or rk.quality < p.reanchor_fraction * ref_q):
                 self._new_key(k)
-        elif best is not None and best.n_used >= strong:
+        elif best is not None and is_strong(best):
             self._new_key(k)  # k matches other frames well but not the keyframe: it anchors what follows
         elif not found and self.key not in self.linked:
             # the keyframe never matched anything (a blank first frame): it is replaced, not kept
