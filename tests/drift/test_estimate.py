@@ -128,6 +128,31 @@ def test_overlap_rule_by_hand():
     assert ov[0, 0] == pytest.approx(0.375)
 
 
+def test_match_evidence_by_hand_and_pure():
+    # the same image twice: rho = 1 at every pixel, so pos = the pixel count of each core and neg = 0; against
+    # the negated image rho = -1 everywhere; the compiled kernel and its pure-Python twin agree on random images
+    rng = np.random.default_rng(7)
+    img = rng.normal(size=(48, 40)).astype(np.float32)
+    r0, c0 = np.array([0, 16, 32], dtype=np.int64), np.array([0, 8, 24], dtype=np.int64)
+    out = [np.empty(3) for _ in range(4)]
+    assert _candidates.match_evidence(img, img, 0, 0, 8, r0, c0, 16, 16, *out) == 3 * 256
+    np.testing.assert_allclose(out[0], 256.0)
+    np.testing.assert_array_equal(out[1], 0.0)
+    _candidates.match_evidence(img, -img, 0, 0, 8, r0, c0, 16, 16, *out)
+    np.testing.assert_allclose(out[1], 256.0)
+    np.testing.assert_array_equal(out[3], 256.0)
+    # shift (3, -2): core pixels inside the overlap (rows >= 3, columns < 38) only: block 0 has 13 x 16
+    other = rng.normal(size=(48, 40)).astype(np.float32)
+    res = []
+    for f in (_candidates.match_evidence, pure(_candidates.match_evidence)):
+        o = [np.empty(3) for _ in range(4)]
+        f(img, other, 3, -2, 8, r0, c0, 16, 16, *o)
+        res.append(o)
+    assert res[0][2][0] == 13 * 16 and res[0][2][2] == 16 * 14
+    for a, b in zip(*res):
+        np.testing.assert_allclose(a, b, rtol=1e-9)
+
+
 @pytest.mark.parametrize("surface, manipulation, tol", [
     ("particles", "none", 0.1), ("particles", "push", 0.15), ("texture", "rewrite", 0.1), ("lattice", "none", 0.1),
     ("steps", "none", 0.1),
