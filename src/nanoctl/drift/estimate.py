@@ -10,7 +10,9 @@ Pipeline of :func:`estimate_pair` (one previous and one current frame):
 3. batched block phase correlation with candidate verification around that
    estimate (:func:`~nanoctl.drift.phase_correlation.block_motion`);
 4. blocks without a sharp enough peak are "no texture"; the others go through
-   outlier rejection (mean and threshold as printed, or median/MAD);
+   outlier rejection (mean and threshold as printed, or median/MAD); inliers that
+   disagree on the integer cell, or too few of them, send the pair to the match
+   verification of the whole image (:func:`~nanoctl.drift._candidates.verify_by_match`);
 5. frame drift: the mean of the inlier vectors (as printed) or, with
    ``subpixel=True``, the upsampled-DFT refinement of their combined
    cross-power spectrum around it;
@@ -341,6 +343,10 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     n_rej = int(usable.sum()) - n_used
     need = min_inliers(lay.n_blocks, p)
     nan2 = np.full(2, np.nan)
+    # Deviation: Sec. III.B, paper 2 verifies each block's candidates by its own MSE only; on periodic texture a
+    # wrong peak one lattice period (or, among noise peaks, a few pixels) away wins in enough blocks, and where 70 %
+    # of the area changed no block may see the rest. Ours: such pairs are decided by the matched area of the whole
+    # image at each candidate integer shift (docs/drift.md, "Lattice aliases")
     check = p.verify_match and p.subpixel and p.masked_refine
     if n_used < need and check and offset is None and p.coarse:
         # no common peak in enough blocks: the whole image decides between the coarse stage's shift, the caller's
