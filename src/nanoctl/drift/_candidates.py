@@ -315,7 +315,8 @@ MATCH_Z = 4.0
 
 
 def _evidence(prev, cur, d, r0s, c0s, block, window, z, bufs):
-    """``M`` of the integer shift ``d`` over all block cores and the blocks that match there (:func:`verify_by_match`)."""
+    """``M`` of the integer shift ``d`` over all block cores and the blocks that match there (see
+    :func:`verify_by_match`)."""
     pos, neg, cnt, nneg = bufs
     if not match_evidence(prev, cur, int(d[0]), int(d[1]), int(window), r0s, c0s, int(block[0]), int(block[1]),
                           pos, neg, cnt, nneg) > 0:
@@ -330,7 +331,8 @@ def _evidence(prev, cur, d, r0s, c0s, block, window, z, bufs):
 
 def verify_by_match(prev: NDArray[np.float32], cur: NDArray[np.float32], cands: list[tuple[int, int]],
                     r0s: NDArray[np.int64], c0s: NDArray[np.int64], block: tuple[int, int], window: int, *,
-                    climb: bool = False, z: float = MATCH_Z) -> tuple[tuple[int, int] | None, NDArray[np.bool_], float]:
+                    climb: bool = False, z: float = MATCH_Z
+                    ) -> tuple[tuple[int, int] | None, NDArray[np.bool_], float]:
     """The integer shift among ``cands`` at which most of the image matches, and the blocks that match there.
 
     Beyond the paper. The local correlation ``rho`` over ``T x T`` windows (:func:`match_evidence`) is ``rho > 0``
@@ -341,11 +343,11 @@ def verify_by_match(prev: NDArray[np.float32], cur: NDArray[np.float32], cands: 
 
     (0 under that null; otherwise about the matched fraction of the area, weighted by ``rho^2``); the candidate
     with the largest ``M`` over all block cores wins (``climb``: then moved to the local maximum of ``M`` over the
-    8 neighbours, step by step). A block matches there when its own ``M_b`` passes a one-sided ``z``-sigma test
-    of the null: per independent window ``rho^2 sign(rho)`` has mean 0 and variance ``E[rho^4] = 3 sigma^4`` for
-    ``rho ~ N(0, sigma^2)``, so over ``n_w = n / T^2`` windows ``M_b`` spreads by ``sigma^2 sqrt(3 / n_w)``;
-    ``sigma^2 = E[rho^2 | rho < 0]`` is measured on the negative values of the whole image at that shift (which
-    content that only moved hardly ever gives).
+    8 neighbours, step by step, at most 8 steps). A block matches there when its own ``M_b`` passes a one-sided
+    ``z``-sigma test of the null: per independent window ``rho^2 sign(rho)`` has mean 0 and variance
+    ``E[rho^4] = 3 sigma^4`` for ``rho ~ N(0, sigma^2)``, so over ``n_w = n / T^2`` windows ``M_b`` spreads by
+    ``sigma^2 sqrt(3 / n_w)``; ``sigma^2 = E[rho^2 | rho < 0]`` is measured on the negative values of the whole
+    image at that shift (which content that only moved hardly ever gives).
 
     Returns
     -------
@@ -368,8 +370,9 @@ def verify_by_match(prev: NDArray[np.float32], cur: NDArray[np.float32], cands: 
     best = max(((int(a), int(b)) for a, b in cands), key=score, default=None)
     if best is None or not np.isfinite(seen[best][0]):
         return None, np.zeros(nb, dtype=bool), -np.inf
-    while climb:
+    for _ in range(8 if climb else 0):  # a start on the coarse stage's grid is at most a few pixels off
         nxt = max(((best[0] + u, best[1] + v) for u in (-1, 0, 1) for v in (-1, 0, 1)), key=score)
-        climb = nxt != best and score(nxt) > score(best)
-        best = nxt if climb else best
+        if not score(nxt) > score(best):
+            break
+        best = nxt
     return best, seen[best][1], seen[best][0]

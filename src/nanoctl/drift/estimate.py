@@ -442,8 +442,9 @@ def _masked(ga: NDArray[np.float32], gb: NDArray[np.float32], shift, lay: BlockL
     R, C = ga.shape
     rows = min(R, max(8, p.refine_max_pixels // C))
     r0 = (R - rows) // 2
+    cache = prev_fft.setdefault("masked", {}) if prev_fft is not None else {}
     return refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
-                         window=_window(lay, p), cache=prev_fft.setdefault("masked", {}) if prev_fft is not None else {})
+                         window=_window(lay, p), cache=cache)
 
 
 def _modes(vectors: NDArray[np.float64], n: int = 3) -> list[tuple[int, int]]:
