@@ -10,7 +10,9 @@ Pipeline of :func:`estimate_pair` (one previous and one current frame):
 3. batched block phase correlation with candidate verification around that
    estimate (:func:`~nanoctl.drift.phase_correlation.block_motion`);
 4. blocks without a sharp enough peak are "no texture"; the others go through
-   outlier rejection (mean and threshold as printed, or median/MAD);
+   outlier rejection (mean and threshold as printed, or median/MAD); inliers that
+   disagree on the integer cell, or too few of them, send the pair to the match
+   verification of the whole image (:func:`~nanoctl.drift._candidates.verify_by_match`);
 5. frame drift: the mean of the inlier vectors (as printed) or, with
    ``subpixel=True``, the upsampled-DFT refinement of their combined
    cross-power spectrum around it;
@@ -38,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from nanoctl.drift._candidates import verify_by_match
 from nanoctl.drift._graph import solve_graph
 from nanoctl.drift._masked import refine_masked
 from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
@@ -81,6 +84,13 @@ class EstimatorParams:
     match_window : int or None  [px]
         Side of the sliding window of that local correlation; None: a quarter of the block's smaller side
         (16 px for the paper's 64 px blocks).
+    verify_match : bool
+        With ``masked_refine``, verify the integer cell of a pair whose inlier blocks disagree by more than a
+        pixel, and measure a pair whose blocks find no common peak, by the matched area of the whole image at
+        each candidate integer shift (:func:`~nanoctl.drift._candidates.verify_by_match`; beyond the paper): on
+        periodic texture (the Si(7x7) lattice) a wrong peak one period or a few pixels away can win in every
+        block, and where 70 % of the area changed no single block may see the 30 % that did not
+        (docs/drift.md, "Lattice aliases").
     refine_max_pixels : int
         The refinement uses at most this many pixels: the central rows of a larger frame (its cost, three
         whole-image FFTs, grows with the area; 2^17 = 256 x 512, half of a 512 x 512 frame; docs/drift.md).
@@ -133,6 +143,7 @@ class EstimatorParams:
     local_radius: int = 3
     masked_refine: bool = True
     match_window: int | None = None
+    verify_match: bool = True
     refine_max_pixels: int = 2**17
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
@@ -210,6 +221,10 @@ class PairResult:
     centres : ndarray, shape (n_blocks, 2)  [px]
         Block centres ``(row, col)``.
     message : str
+    verified : bool
+        Measured at the integer shift that the matched area of the whole image chose, after the blocks disagreed
+        or found no common peak (``EstimatorParams.verify_match``): a sequence then also measures the frame
+        against its previous frame, since such a pair is less precise than one the blocks agree on.
     """
 
     shift: NDArray[np.float64]
@@ -224,6 +239,7 @@ class PairResult:
     inliers: NDArray[np.bool_]
     centres: NDArray[np.float64]
     message: str = ""
+    verified: bool = False
 
 
 def check_frames(frames: ArrayLike | list, *, where: str = "frames") -> list[NDArray[np.float64]]:
@@ -292,7 +308,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
                prev_offset: tuple[int, int] = (0, 0), fields: list | None = None,
                prev_fft: dict | None = None, cur_offset: tuple[int, int] = (0, 0),
-               expect: tuple[float, float] | None = None) -> tuple[PairResult, NDArray[np.complex64]]:
+               expect: tuple[float, float] | None = None, starts: tuple[tuple[int, int], ...] = ()
+               ) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair).
 
     ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
@@ -301,7 +318,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     (key ``"F"``) the previous frame's whole-image ``rfft2`` for the residual iteration, filled when empty.
     ``cur_offset`` moves the current frame's windows and ``expect`` (a predicted displacement) limits each
     block's peak search to ``params.local_radius`` px around it (see
-    :func:`~nanoctl.drift.phase_correlation.block_motion`).
+    :func:`~nanoctl.drift.phase_correlation.block_motion`). ``starts`` are further integer displacements [px]
+    (a prediction) that the match verification tries when the blocks find no common peak.
     """
     coarse = (0, 0)
     if offset is not None:
@@ -325,6 +343,18 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     n_rej = int(usable.sum()) - n_used
     need = min_inliers(lay.n_blocks, p)
     nan2 = np.full(2, np.nan)
+    # Deviation: Sec. III.B, paper 2 verifies each block's candidates by its own MSE only; on periodic texture a
+    # wrong peak one lattice period (or, among noise peaks, a few pixels) away wins in enough blocks, and where 70 %
+    # of the area changed no block may see the rest. Ours: such pairs are decided by the matched area of the whole
+    # image at each candidate integer shift (docs/drift.md, "Lattice aliases")
+    check = p.verify_match and p.subpixel and p.masked_refine
+    if n_used < need and check and offset is None and p.coarse:
+        # no common peak in enough blocks: the whole image decides between the coarse stage's shift, the caller's
+        # prediction and the blocks' own votes (the best of them moved to the local maximum of the matched area)
+        r = _verified_pair(ga, gb, lay, p, bf, usable, [coarse, *starts, *_modes(v[usable])], coarse, prev_fft,
+                           climb=True)
+        if r is not None:
+            return r, bf.cur_spectra
     if n_used < need:
         msg = (f"no usable texture: {n_used} of {lay.n_blocks} blocks matched (need {need}); "
                "blank frame, tip lost or scene changed")
@@ -360,17 +390,25 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                                   around, upsample=min(p.upsample, 20) if p.masked_refine else p.upsample,
                                   shape=lay.search)
         shift = np.array([dy, dx])
+        vi = v[inl]
+        if check and np.any(np.abs(vi - np.median(vi, axis=0)) > 1):
+            # the inliers disagree on the integer cell (a lattice alias, or noise peaks that the robust rejection
+            # let through): the matched area of the whole image picks among the cells around the block estimate
+            # and the inliers' own votes (then its local maximum), and the pair is measured there
+            fy, fx = int(np.floor(shift[0])), int(np.floor(shift[1]))
+            cells = [(fy + u, fx + w) for u in (0, 1) for w in (0, 1)] + _modes(vi)
+            r = _verified_pair(ga, gb, lay, p, bf, usable, cells, coarse, prev_fft, climb=True)
+            if r is None:
+                r = PairResult(nan2, False, lay.n_blocks, 0, int(usable.sum()), n_blank, 0.0, coarse, bf.vectors,
+                               np.zeros(lay.n_blocks, dtype=bool), lay.centres,
+                               "inlier blocks disagree with the matched area of the image")
+            return r, bf.cur_spectra
         if p.masked_refine:
             # the pixels that still match decide the sub-pixel displacement (beyond the paper): the block windows
             # mix unchanged and new content. It replaces the residual iteration below (whose job, removing the
             # static windows' pull, the whole-image exact shift does too) unless it declines
             # at most ``refine_max_pixels``: the central rows (whole scan lines) of larger frames
-            R, C = ga.shape
-            rows = min(R, max(8, p.refine_max_pixels // C))
-            r0 = (R - rows) // 2
-            r = refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
-                              window=p.match_window or max(4, min(lay.block) // 4),
-                              cache=prev_fft.setdefault("masked", {}) if prev_fft is not None else {})
+            r = _masked(ga, gb, shift, lay, p, prev_fft)
             if r is not None:
                 shift, iterations = np.array(r), 0
         if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
@@ -390,6 +428,77 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         shift = mean
     return PairResult(shift, True, lay.n_blocks, n_used, n_rej, n_blank, quality, coarse, bf.vectors, inl,
                       lay.centres), bf.cur_spectra
+
+
+def _window(lay: BlockLayout, p: EstimatorParams) -> int:
+    """Side [px] of the local-correlation window of the masked refinement and of the match verification."""
+    return p.match_window or max(4, min(lay.block) // 4)
+
+
+def _masked(ga: NDArray[np.float32], gb: NDArray[np.float32], shift, lay: BlockLayout, p: EstimatorParams,
+            prev_fft: dict | None) -> tuple[float, float] | None:
+    """:func:`~nanoctl.drift._masked.refine_masked` from ``shift`` on at most ``refine_max_pixels``: the central rows
+    (whole scan lines) of larger frames."""
+    R, C = ga.shape
+    rows = min(R, max(8, p.refine_max_pixels // C))
+    r0 = (R - rows) // 2
+    cache = prev_fft.setdefault("masked", {}) if prev_fft is not None else {}
+    return refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
+                         window=_window(lay, p), cache=cache)
+
+
+def _modes(vectors: NDArray[np.float64], n: int = 3) -> list[tuple[int, int]]:
+    """The ``n`` integer vectors most blocks voted for (at least two votes each), most votes first."""
+    vv = vectors[np.all(np.isfinite(vectors), axis=1)].astype(np.int64)
+    if vv.shape[0] < 2:
+        return []
+    u, c = np.unique(vv, axis=0, return_counts=True)
+    order = np.argsort(-c, kind="stable")[:n]
+    return [(int(u[i, 0]), int(u[i, 1])) for i in order if c[i] >= 2]
+
+
+def _verified_pair(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams, bf,
+                   usable: NDArray[np.bool_], cands: list[tuple[int, int]], coarse: tuple[int, int],
+                   prev_fft: dict | None, *, climb: bool) -> PairResult | None:
+    """The pair measured at the candidate integer shift with the largest matched area (beyond the paper).
+
+    The blocks that match there (:func:`~nanoctl.drift._candidates.verify_by_match`) are the inliers, and the
+    inlier rule applies to them (None when fewer); the sub-pixel displacement is the masked refinement from that
+    shift; ``quality`` is the median phase-correlation peak of the blocks whose own peak lies within a pixel of it.
+    """
+    best, matched, _ = verify_by_match(ga, gb, cands, lay.core_r0, lay.core_c0, lay.block, _window(lay, p),
+                                       climb=climb)
+    if best is None:
+        return None
+    # a block matches at that shift when its local correlation passes the test of verify_by_match, or when its own
+    # verified peak (peak ratio >= min_peak_ratio) lies within a pixel of it: where the unrelated content is itself
+    # structured (lattice pieces pasted at random phases) the null spreads widely and the first test alone is weak
+    with np.errstate(invalid="ignore"):
+        near = usable & np.all(np.abs(bf.vectors - np.array(best)) <= 1, axis=1)
+    matched = matched | near
+    n_used = int(matched.sum())
+    if n_used < min_inliers(lay.n_blocks, p):
+        return None
+    # the masked refinement starts at the verified integer shift itself (it converges from within a pixel): the
+    # upsampled cross-power of whole windows, 70 % of whose content may be new, was measured to start it up to a
+    # pixel off (Si(7x7), seed 1, frames 9 -> 10: (1.54, -1.75) for the truth (0.75, -0.66)); the mask and the
+    # energy term are taken about the start, so it is run again from its own result while that moves
+    shift = np.array([float(best[0]), float(best[1])])
+    for _ in range(4):
+        r = _masked(ga, gb, shift, lay, p, prev_fft)
+        if r is None or np.abs(np.array(r) - best).max() > 1:
+            break  # declined, or it left the verified shift's pixel
+        step, shift = np.abs(np.array(r) - shift).max(), np.array(r)
+        if step < 0.01:
+            break
+    if np.all(shift == np.array(best)):
+        return None  # the refinement declined at once: no sub-pixel displacement
+    q = float(np.median(bf.peak[near])) if near.any() else 0.0
+    vectors = bf.vectors.copy()
+    vectors[matched] = best
+    n_rej = int((usable & ~matched).sum())
+    return PairResult(shift, True, lay.n_blocks, n_used, n_rej, lay.n_blocks - n_used - n_rej, float(q), coarse,
+                      vectors, matched, lay.centres, "verified by the matched area of the image", True)
 
 
 def _thinned(inl: NDArray[np.bool_], lay: BlockLayout, need: int) -> NDArray[np.bool_]:
@@ -649,7 +758,8 @@ class _Linker:
             if not r.valid or r.n_used < self._strong():
                 r = None
         if r is None:
-            r = self._block_pair(i, j, None)
+            near = () if pred is None else ((int(np.round(pred[0])), int(np.round(pred[1]))),)
+            r = self._block_pair(i, j, None, near)
         if not r.valid and p.retry_smooth_px > 0:
             p2 = dataclasses.replace(p, smooth_px=p.retry_smooth_px)
             for n in (i, j):
@@ -663,15 +773,16 @@ class _Linker:
             self.linked.update((i, j))
         return r
 
-    def _block_pair(self, i: int, j: int, offset: tuple[int, int] | None) -> PairResult:
-        """One measurement of ``j`` against ``i``, reusing and keeping the block spectra of both frames."""
+    def _block_pair(self, i: int, j: int, offset: tuple[int, int] | None, starts: tuple = ()) -> PairResult:
+        """One measurement of ``j`` against ``i``, reusing and keeping the block spectra of both frames (``starts``:
+        see :func:`_pair_core`)."""
         fields: list = []
         cached = self.spectra.get(i, {})
         po = offset if offset is not None and offset in cached else (0, 0)
         p = self.p if not (i == j - 1 and i != self.key) else self.p_neighbour
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=cached.get(po),
                            cur_spectra=self.spectra.get(j, {}).get((0, 0)), offset=offset, prev_offset=po,
-                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}))
+                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}), starts=starts)
         self.spectra.setdefault(j, {})[(0, 0)] = cs
         bf = fields[0]
         off = (int(r.coarse[0]), int(r.coarse[1]))
@@ -708,29 +819,34 @@ class _Linker:
             self.pairs.append(None)
             return k
         strong = self._strong()
+
+        def is_strong(r: PairResult) -> bool:
+            # a verified pair (its blocks disagreed) is less precise: the previous frame is measured too
+            return r.valid and r.n_used >= strong and not r.verified
+
         # frames predicted (from the previous frame's provisional drift) to overlap k too little are not measured
         # against it: a match there could only be an artefact (fixed scan pattern, a lattice alias)
         rk = self._measure(self.key, k) if self._may_overlap(self.key, k) else _NOT_MEASURED
         found = [(self.key, rk)] if rk.valid else []
         rp = None
-        if k - 1 != self.key and not (rk.valid and rk.n_used >= strong):
+        if k - 1 != self.key and not is_strong(rk):
             rp = self._measure(k - 1, k)
             if rp.valid:
                 found.append((k - 1, rp))
-        if not rk.valid or rk.n_used < strong:
+        if not is_strong(rk):
             # the keyframe does not match (well): measure directly against the keyframes before it
             for o in [x for x in reversed(self.keys) if x not in (self.key, k - 1) and x in self.grads
                       and self._may_overlap(x, k)][:p.old_keyframes]:
                 ro = self._measure(o, k)
                 if ro.valid:
                     found.append((o, ro))
-                    if ro.n_used >= strong:
+                    if is_strong(ro):
                         break
         best_ref, best = (-1, None)
         if found:
-            best_ref, best = (self.key, rk) if rk.valid and rk.n_used >= strong else max(
-                found, key=lambda x: x[1].n_used)
-        if rk.valid and rk.n_used >= strong:
+            best_ref, best = (self.key, rk) if is_strong(rk) else max(
+                found, key=lambda x: (is_strong(x[1]), x[1].n_used))
+        if is_strong(rk):
             if self.key_ref is None:
                 self.key_ref = (rk.n_used, rk.quality)
             dy, dx = rk.shift
@@ -742,7 +858,7 @@ class _Linker:
             if (overlap < p.reanchor_overlap or rk.n_used < p.reanchor_fraction * ref_n
                     or rk.quality < p.reanchor_fraction * ref_q):
                 self._new_key(k)
-        elif best is not None and best.n_used >= strong:
+        elif best is not None and is_strong(best):
             self._new_key(k)  # k matches other frames well but not the keyframe: it anchors what follows
         elif not found and self.key not in self.linked:
             # the keyframe never matched anything (a blank first frame): it is replaced, not kept
