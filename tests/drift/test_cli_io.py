@@ -95,16 +95,20 @@ def _err(capsys):
 @pytest.mark.parametrize("make, match", [
     (lambda d: np.save(d / "x.npy", np.zeros((3, 4, 5, 6))), "expected a 2-D frame"),
     (lambda d: np.save(d / "x.npy", np.full((3, 64, 64), np.nan)), "NaN"),
+    # refused as the measurement reaches it (the stack is read once): the file and the frame named, nothing written
+    (lambda d: np.save(d / "x.npy", np.where(np.arange(4)[:, None, None] == 2, np.inf, np.random.default_rng(0).normal(
+        size=(4, 64, 64)))), "x.npy: frame 2 contains NaN or inf"),
     (lambda d: np.save(d / "x.npy", np.zeros((1, 64, 64))), "only one frame"),
     (lambda d: np.save(d / "x.npy", np.random.default_rng(0).normal(size=(3, 6, 6))), "too small"),
     (lambda d: (d / "x.npy").write_bytes(b"\x93NUMPY garbage"), "cannot read"),
     (lambda d: (d / "x.npy").write_text("hello"), "content is not"),
-], ids=["4d", "nan", "one_frame", "tiny", "truncated", "not_npy"])
+], ids=["4d", "nan", "inf_frame_2", "one_frame", "tiny", "truncated", "not_npy"])
 def test_bad_input_exit_2(make, match, tmp_path, capsys):
     make(tmp_path)
     rc = main(["drift", "estimate", str(tmp_path / "x.npy"), "--out", str(tmp_path / "o")])
     err = _err(capsys)
     assert rc == 2 and len(err) == 1 and match in err[0], err
+    assert not (tmp_path / "o").exists()
 
 
 def test_mismatched_files_and_unknown_type(tmp_path, capsys):

@@ -50,24 +50,25 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 
-__all__ = ["match_weights", "ramp_product", "refine_masked", "times_conj"]
+__all__ = ["cross_moments", "match_weights", "ramp_product", "refine_masked"]
 
 
 @kernel(numpy_errors=True)
-def match_weights(A, cur, T, border, wB, wA):
+def match_weights(A, cur, T, border, W):
     """Weights of the pixels that still match (module docstring, step 1); ``A`` is ``prev`` moved by the estimate.
 
     ``rho = 2 sum(A B) / (sum(A^2) + sum(B^2))`` over the ``T x T`` window about each pixel (rows and columns
     ``i - T // 2 .. i - T // 2 + T - 1``, clipped to the image; running sums), ``w = clip(rho, 0, 1)^2``, zero
     within ``border`` px of an edge and tapered linearly to full over the next ``T`` px (so that ``w`` has no
-    step). Writes ``wB = w cur`` and ``wA = w A``; returns the sum of ``w``.
+    step). Writes ``W[0] = w cur`` and ``W[1] = w A``; returns the sum of ``w``.
     """
     R, C = A.shape
     h = T // 2
-    cab = np.zeros(C)  # column sums of A B and of A^2 + B^2 over the window's rows
-    cden = np.zeros(C)
-    pab = np.zeros(C + 1)  # their prefix sums along the row
-    pden = np.zeros(C + 1)
+    L = (C + 3) // 4  # the prefix sums below run in 4 segments of L columns
+    cab = np.zeros(4 * L)  # column sums of A B and of A^2 + B^2 over the window's rows (zero-padded)
+    cden = np.zeros(4 * L)
+    pab = np.zeros(4 * L + 1)  # their prefix sums along the row
+    pden = np.zeros(4 * L + 1)
     c0 = np.empty(C, dtype=np.int64)
     c1 = np.empty(C, dtype=np.int64)
     taper = np.zeros(C)
@@ -76,10 +77,15 @@ def match_weights(A, cur, T, border, wB, wA):
         c1[x] = min(C, x - h + T)
         if border <= x < C - border:
             taper[x] = min(1.0, (min(x, C - 1 - x) - border + 1) / T)
+    # the columns whose window lies inside the image (c0 = x - h, c1 = x - h + T): contiguous loads, the loop
+    # vectorises; the few others go through c0 and c1
+    x0 = min(h, C)
+    x1 = max(x0, C - T + h + 1)
     tw = np.zeros(C)  # per-column sums of w (no loop-carried dependency along a row: it vectorises)
     rho = np.zeros(C)
-    wB[:] = 0.0
-    wA[:] = 0.0
+    W[:] = 0.0
+    wB = W[0]
+    wA = W[1]
     r0 = 0
     r1 = 0
     for y in range(R - border):
@@ -103,14 +109,39 @@ def match_weights(A, cur, T, border, wB, wA):
             r0 += 1
         if y < border:
             continue
-        s1 = 0.0
-        s2 = 0.0
-        for x in range(C):
-            s1 += cab[x]
-            s2 += cden[x]
-            pab[x + 1] = s1
-            pden[x + 1] = s2
-        for x in range(C):
+        # prefix sums pab[x + 1] = sum(cab[:x + 1]) in 4 segments of L columns at once (8 independent chains of
+        # additions instead of 2: the row's prefix sums were the kernel's critical path), then each segment moved
+        # by the sum of the ones before it (cab and cden are zero-padded to 4 L columns)
+        s0 = s1 = s2 = s3 = 0.0
+        t0 = t1 = t2 = t3 = 0.0
+        for i in range(L):
+            s0 += cab[i]
+            s1 += cab[L + i]
+            s2 += cab[2 * L + i]
+            s3 += cab[3 * L + i]
+            t0 += cden[i]
+            t1 += cden[L + i]
+            t2 += cden[2 * L + i]
+            t3 += cden[3 * L + i]
+            pab[i + 1] = s0
+            pab[L + i + 1] = s1
+            pab[2 * L + i + 1] = s2
+            pab[3 * L + i + 1] = s3
+            pden[i + 1] = t0
+            pden[L + i + 1] = t1
+            pden[2 * L + i + 1] = t2
+            pden[3 * L + i + 1] = t3
+        for q in range(1, 4):
+            oab = pab[q * L]
+            oden = pden[q * L]
+            for x in range(q * L + 1, (q + 1) * L + 1):
+                pab[x] += oab
+                pden[x] += oden
+        for x in range(x0):
+            rho[x] = 2.0 * (pab[c1[x]] - pab[c0[x]]) / max(pden[c1[x]] - pden[c0[x]], 1e-30)
+        for x in range(x0, x1):
+            rho[x] = 2.0 * (pab[x - h + T] - pab[x - h]) / max(pden[x - h + T] - pden[x - h], 1e-30)
+        for x in range(x1, C):
             rho[x] = 2.0 * (pab[c1[x]] - pab[c0[x]]) / max(pden[c1[x]] - pden[c0[x]], 1e-30)
         t = min(1.0, (min(y, R - 1 - y) - border + 1) / T)
         a = A[y]
@@ -141,14 +172,91 @@ def ramp_product(F, ey, ex, out):
 
 
 @kernel
-def times_conj(G, F):
-    """``G *= conj(F)`` in place: the cross-power of Eq. (8), paper 2 on whole images."""
-    ny, nx = G.shape
-    for i in range(ny):
-        for j in range(nx):
-            f = F[i, j]
-            G[i, j] = G[i, j] * complex(f.real, -f.imag)  # Eq. (8), paper 2
-    return G
+def cross_moments(G, F, dy, dx, C, wts, out):
+    """The cross-correlation ``c_n(d)`` of ``G[n]`` and ``F`` at ``d = (dy, dx)``: its first and second derivatives.
+
+    ``c_n(d) = sum_k G[n, k] conj(F[k]) exp(2 pi i (k_y d_y + k_x d_x)) / (R C)`` (the inverse DFT of the
+    cross-power of Eq. (8), paper 2, at one sub-pixel point) over half spectra (rfft layout of ``R x C`` images,
+    Hermitian weights ``wts``; ``k`` in cycles per px). Writes ``out[n] = (dc/dd_y, dc/dd_x, d2c/dd_y^2,
+    d2c/dd_y dd_x, d2c/dd_x^2)``. One pass over the spectra, the cross-power formed on the fly (never stored):
+    per column the sums over the rows of ``exp(2 pi i k_y d_y) k_y^m G conj(F)`` (m = 0, 1, 2; the loop along a
+    row vectorises), then those combined with the column factors.
+    """
+    nn, R, nh = G.shape
+    q = np.zeros((nn, 6, nh))  # per column: real and imaginary parts of the row sums with k_y^0, k_y^1, k_y^2
+    for n in range(nn):  # one spectrum at a time (the row loop over both at once did not vectorise: 5 x slower)
+        qn = q[n]
+        q0r = qn[0]
+        q0i = qn[1]
+        q1r = qn[2]
+        q1i = qn[3]
+        q2r = qn[4]
+        q2i = qn[5]
+        for i in range(R):
+            ky = (i if i < (R + 1) // 2 else i - R) / R
+            ph = 2.0 * np.pi * ky * dy
+            er = np.cos(ph)
+            ei = np.sin(ph)
+            ky2 = ky * ky
+            f = F[i]
+            g = G[n, i]
+            for j in range(nh):
+                fr = np.float64(f[j].real)
+                fi = np.float64(f[j].imag)
+                gr = np.float64(g[j].real)
+                gi = np.float64(g[j].imag)
+                pr = gr * fr + gi * fi  # G conj(F), Eq. (8), paper 2
+                pi = gi * fr - gr * fi
+                ur = er * pr - ei * pi  # times the row's phase
+                ui = er * pi + ei * pr
+                q0r[j] += ur
+                q0i[j] += ui
+                q1r[j] += ky * ur
+                q1i[j] += ky * ui
+                q2r[j] += ky2 * ur
+                q2i[j] += ky2 * ui
+    tp = 2.0 * np.pi
+    N = R * C
+    for n in range(nn):
+        qn = q[n]
+        a1 = 0.0  # Im sum e k_y      -> dc/dd_y = -2 pi a1 / N
+        a2 = 0.0  # Re sum e k_y^2    -> d2c/dd_y^2 = -(2 pi)^2 a2 / N
+        b0 = 0.0  # Im sum e k_x      -> dc/dd_x
+        b1 = 0.0  # Re sum e k_y k_x  -> d2c/dd_y dd_x
+        c0 = 0.0  # Re sum e k_x^2    -> d2c/dd_x^2
+        for j in range(nh):
+            kx = j / C
+            ph = tp * kx * dx
+            xr = wts[j] * np.cos(ph)
+            xi = wts[j] * np.sin(ph)
+            a1 += xr * qn[3, j] + xi * qn[2, j]
+            a2 += xr * qn[4, j] - xi * qn[5, j]
+            b0 += kx * (xr * qn[1, j] + xi * qn[0, j])
+            b1 += kx * (xr * qn[2, j] - xi * qn[3, j])
+            c0 += kx * kx * (xr * qn[0, j] - xi * qn[1, j])
+        out[n, 0] = -tp * a1 / N
+        out[n, 1] = -tp * b0 / N
+        out[n, 2] = -tp * tp * a2 / N
+        out[n, 3] = -tp * tp * b1 / N
+        out[n, 4] = -tp * tp * c0 / N
+    return out
+
+
+def _fixed(R: int, C: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Row and column frequencies [cycles/px] of the ``R x C`` half spectrum and its Hermitian weights (cached)."""
+    v = _FIXED.get((R, C))
+    if v is None:
+        wts = np.full(C // 2 + 1, 2.0)  # columns 0 and C/2 (even C) once, the others twice
+        wts[0] = 1.0
+        if C % 2 == 0:
+            wts[-1] = 1.0
+        if len(_FIXED) > 16:
+            _FIXED.clear()
+        v = _FIXED[(R, C)] = (np.fft.fftfreq(R), np.fft.rfftfreq(C), wts)
+    return v
+
+
+_FIXED: dict[tuple[int, int], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = {}
 
 
 def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tuple[float, float], *,
@@ -166,9 +274,9 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
         Side ``T`` of the local-correlation window.
     cache : dict, optional
         The spectrum of ``prev`` kept between calls (key ``"F"``: ``scipy.fft.rfft2(prev)``; filled when
-        missing).
+        missing) and work buffers.
     max_steps : int
-        Newton steps at most (each is two small matrix products; it stops at a step below 1e-3 px).
+        Newton steps at most (each is one pass over the spectra; it stops at a step below 1e-3 px).
 
     Returns
     -------
@@ -177,58 +285,51 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
         maximum, or the refinement leaves the pixel around ``shift`` (the caller keeps its own estimate).
     """
     R, C = prev.shape
-    d0 = np.array([float(shift[0]), float(shift[1])])
+    d0y, d0x = float(shift[0]), float(shift[1])
     cache = {} if cache is None else cache
     if "F" not in cache:
         cache["F"] = scipy.fft.rfft2(prev, workers=workers)
-    B = np.ascontiguousarray(cur, dtype=np.float32)
-    border = min(int(np.ceil(np.abs(d0).max())) + 2, min(R, C) // 2 - 1)
     F = cache["F"]
+    ky, kx, wts = _fixed(R, C)
+    B = np.ascontiguousarray(cur, dtype=np.float32)
+    border = min(int(np.ceil(max(abs(d0y), abs(d0x)))) + 2, min(R, C) // 2 - 1)
+    if cache.get("H") is None or cache["H"].shape != F.shape:
+        cache["H"] = np.empty(F.shape, dtype=np.complex64)
+        cache["W"] = np.empty((2, R, C), dtype=np.float32)
     # prev moved by the estimate, exactly (a bilinear interpolation smooths the texture: on the Si(7x7) lattice it
     # made pasted content look like the original and doubled the error)
-    ey0 = np.exp(-2j * np.pi * np.fft.fftfreq(R) * d0[0]).astype(np.complex64)  # shift theorem, rows
-    ex0 = np.exp(-2j * np.pi * np.fft.rfftfreq(C) * d0[1]).astype(np.complex64)  # and columns
-    A = scipy.fft.irfft2(ramp_product(F, ey0, ex0, np.empty(F.shape, dtype=np.complex64)), s=(R, C),
-                         workers=workers).astype(np.float32, copy=False)
-    wB, wA = np.empty((R, C), dtype=np.float32), np.empty((R, C), dtype=np.float32)
-    if not match_weights(A, B, int(window), border, wB, wA) > 0.0:
+    ey0 = np.exp(-2j * np.pi * ky * d0y).astype(np.complex64)  # shift theorem, rows
+    ex0 = np.exp(-2j * np.pi * kx * d0x).astype(np.complex64)  # and columns
+    A = scipy.fft.irfft2(ramp_product(F, ey0, ex0, cache["H"]), s=(R, C), workers=workers,
+                         overwrite_x=True).astype(np.float32, copy=False)
+    W = cache["W"]  # w B and w A
+    if not match_weights(A, B, int(window), border, W) > 0.0:
         return None
-    SB = times_conj(scipy.fft.rfft2(wB, workers=workers), F)  # c(d) = sum w B prev(. - d)
-    SA = times_conj(scipy.fft.rfft2(wA, workers=workers), F)  # its twin with A for B: dE/dd at d0
-    fy = 2j * np.pi * np.fft.fftfreq(R)  # d/dd_y of exp(2 pi i k_y d_y / R)
-    kx = np.arange(C // 2 + 1)
-    fx = 2j * np.pi * kx / C
-    wts = np.full(kx.size, 2.0)  # Hermitian weights of the half spectrum: columns 0 and C/2 (even C) once
-    wts[0] = 1.0
-    if C % 2 == 0:
-        wts[-1] = 1.0
-
-    def derivatives(S, d):
-        """The inverse DFT of ``S`` at ``d`` and its derivatives: ``M[i, j] = d^(i + j) / dd_y^i dd_x^j``."""
-        ey = np.exp(fy * d[0])
-        ex = wts * np.exp(fx * d[1])
-        Y = np.stack([ey, ey * fy, ey * fy * fy]).astype(np.complex64)
-        X = np.stack([ex, ex * fx, ex * fx * fx], axis=1).astype(np.complex64)
-        return (Y @ S @ X).real.astype(np.float64) / (R * C)
-
+    # c(d) = sum w B prev(. - d) from the spectrum of w B, and its twin with A for B, whose gradient at d0 gives dE/dd
+    G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
+    M = cross_moments(G, F, d0y, d0x, C, wts, np.empty((2, 5)))
     # dE/dd at d0 = 2 sum w A d(prev(. - d))/dd = 2 dc_A/dd: with B = A (the same image twice) the gradient of J
     # is then exactly 0 at d0; E's curvature (measured) changes nothing, so E is taken to first order about d0
-    MA = derivatives(SA, d0)
-    half_gE = np.array([MA[1, 0], MA[0, 1]])
-    d = d0.copy()
-    for _ in range(int(max_steps)):
-        M = derivatives(SB, d)
-        g = np.array([M[1, 0], M[0, 1]]) - half_gE  # -dJ/dd / 2
-        H = np.array([[M[2, 0], M[1, 1]], [M[1, 1], M[0, 2]]])
-        if not (H[0, 0] < 0 and np.linalg.det(H) > 0):
+    hy, hx = M[1, 0], M[1, 1]
+    dy, dx = d0y, d0x
+    m = M[0]
+    GB = G[:1]
+    for it in range(int(max_steps)):
+        if it > 0:
+            m = cross_moments(GB, F, dy, dx, C, wts, np.empty((1, 5)))[0]
+        gy, gx = m[0] - hy, m[1] - hx  # -dJ/dd / 2
+        h00, h01, h11 = m[2], m[3], m[4]
+        det = h00 * h11 - h01 * h01
+        if not (h00 < 0 and det > 0):
             return None  # not the curvature of a maximum
-        step = -np.linalg.solve(H, g)
-        big = float(np.abs(step).max())
+        sy = -(h11 * gy - h01 * gx) / det  # Newton step -H^-1 g
+        sx = -(h00 * gx - h01 * gy) / det
+        big = max(abs(sy), abs(sx))
         if big > 0.5:
-            step *= 0.5 / big  # at most half a pixel per step
-        d = d + step
+            sy, sx = sy * 0.5 / big, sx * 0.5 / big  # at most half a pixel per step
+        dy, dx = dy + sy, dx + sx
         if big < 1e-3:
             break
-    if not np.all(np.abs(d - d0) <= 1.0):
+    if not (abs(dy - d0y) <= 1.0 and abs(dx - d0x) <= 1.0):
         return None  # it left the block estimate's pixel: not trusted
-    return float(d[0]), float(d[1])
+    return float(dy), float(dx)

@@ -395,14 +395,27 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
 def _thinned(inl: NDArray[np.bool_], lay: BlockLayout, need: int) -> NDArray[np.bool_]:
     """The inlier blocks of every other row and column of the block grid, when there are at least 32 inliers.
 
-    Deviation (speed, beyond the paper): the residual iteration measures a near-zero shift; extended blocks of
-    twice the block size overlap by half, so every other one in each direction still covers the image, at a
-    quarter of the FFTs.
+    Deviation (speed, beyond the paper): the residual iteration measures a near-zero shift, and the masked
+    refinement needs the sub-pixel sum only for its start; extended blocks of twice the block size overlap by
+    half, so every other one in each direction still covers the image, at a quarter of the work. When fewer
+    than ``max(need, n_inliers // 8)`` inliers lie on those rows and columns, the inliers of the diagonal
+    neighbours (odd rows and odd columns), then of the others, make up the count (before, all inliers were
+    taken then: one missing block of the 16 on a 512 x 512 frame tripled the cost of the sub-pixel sum).
     """
-    if inl.sum() < 32:
+    n = int(inl.sum())
+    if n < 32:
         return inl
-    sub = inl & ((lay.core_r0 // lay.block[0]) % 2 == 0) & ((lay.core_c0 // lay.block[1]) % 2 == 0)
-    return sub if sub.sum() >= max(need, int(inl.sum()) // 8) else inl
+    py = (lay.core_r0 // lay.block[0]) % 2
+    px = (lay.core_c0 // lay.block[1]) % 2
+    rank = np.array([[0, 2], [3, 1]])[py, px]  # even rows and columns first, then odd-odd, even-odd, odd-even
+    sub = inl & (rank == 0)
+    want = max(need, n // 8)
+    if sub.sum() >= want:
+        return sub
+    order = np.argsort(np.where(inl, rank, 4), kind="stable")
+    out = np.zeros_like(inl)
+    out[order[:want]] = True
+    return out
 
 
 def estimate_pair(prev: ArrayLike, cur: ArrayLike, params: EstimatorParams | None = None) -> PairResult:

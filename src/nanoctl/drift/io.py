@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 
 from nanoctl.errors import InputError
 
-__all__ = ["Stack", "load_stack", "read_file", "SUPPORTED"]
+__all__ = ["Stack", "finite_frames", "load_stack", "read_file", "SUPPORTED"]
 
 SUPPORTED = (".asd", ".gwy", ".ibw", ".jpk", ".h5-jpk", ".spm", ".000-.999 (Bruker)", ".stp", ".top", ".topostats",
              ".sxm", ".tif", ".tiff", ".npy")
@@ -446,7 +446,8 @@ def read_file(path: str | Path, *, channel: str | None = None, timeout_s: float 
 
 
 def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = None,
-               pixel_size_nm: tuple[float, float] | float | None = None, interval_s: float | None = None) -> Stack:
+               pixel_size_nm: tuple[float, float] | float | None = None, interval_s: float | None = None,
+               check_finite: bool = True) -> Stack:
     """Load one multi-frame file or several single-frame files in acquisition order.
 
     Parameters
@@ -458,6 +459,10 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
         Pixel size; overrides the metadata.
     interval_s : float, optional  [s]
         Frame interval; overrides the metadata.
+    check_finite : bool
+        Refuse NaN or inf values here (reads every frame). False leaves that to the caller, e.g. frame by
+        frame through :func:`finite_frames` as the measurement reaches each frame (a memory-mapped ``.npy``
+        stack is then read once, not twice).
 
     Returns
     -------
@@ -466,7 +471,7 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
     Raises
     ------
     InputError
-        Unreadable files, frames of different sizes, NaNs, or a single frame in total.
+        Unreadable files, frames of different sizes, NaNs (with ``check_finite``), or a single frame in total.
     """
     if isinstance(paths, (str, Path)):
         paths = [paths]
@@ -479,7 +484,7 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
         if frames and arr.shape[1:] != frames[0].shape[1:]:
             raise InputError(f"{p}: frames of {arr.shape[1]} x {arr.shape[2]} px do not match "
                              f"{frames[0].shape[1]} x {frames[0].shape[2]} px of {paths[0]}.")
-        if not np.all(np.isfinite(arr)):
+        if check_finite and not np.all(np.isfinite(arr)):
             bad = int(np.argmax(~np.all(np.isfinite(arr), axis=(1, 2))))
             raise InputError(f"{p}: frame {bad} contains NaN or inf values.")
         frames.append(arr)
@@ -512,3 +517,16 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
             notes.append("frame times from metadata are not ascending; ignored")
             t = None
     return Stack(stack, px, t, ch, [str(p) for p in paths], unit, notes)
+
+
+def finite_frames(stack: Stack):
+    """The frames of ``stack`` one at a time, each refused (InputError naming its source) when it holds NaN or inf.
+
+    For a stack loaded with ``check_finite=False``: the check then reads each frame just before the measurement
+    does (the frame is still in the cache when the measurement reads it).
+    """
+    where = stack.sources[0] if len(stack.sources) == 1 else f"the stack of {len(stack.sources)} files"
+    for k, f in enumerate(stack.frames):
+        if not np.isfinite(f).all():
+            raise InputError(f"{where}: frame {k} contains NaN or inf values.")
+        yield f
