@@ -64,11 +64,10 @@ def match_weights(A, cur, T, border, W):
     """
     R, C = A.shape
     h = T // 2
-    L = (C + 3) // 4  # the prefix sums below run in 4 segments of L columns
-    cab = np.zeros(4 * L)  # column sums of A B and of A^2 + B^2 over the window's rows (zero-padded)
-    cden = np.zeros(4 * L)
-    pab = np.zeros(4 * L + 1)  # their prefix sums along the row
-    pden = np.zeros(4 * L + 1)
+    cab = np.zeros(C)  # column sums of A B and of A^2 + B^2 over the window's rows
+    cden = np.zeros(C)
+    pab = np.zeros(C + 1)  # their prefix sums along the row
+    pden = np.zeros(C + 1)
     c0 = np.empty(C, dtype=np.int64)
     c1 = np.empty(C, dtype=np.int64)
     taper = np.zeros(C)
@@ -77,10 +76,6 @@ def match_weights(A, cur, T, border, W):
         c1[x] = min(C, x - h + T)
         if border <= x < C - border:
             taper[x] = min(1.0, (min(x, C - 1 - x) - border + 1) / T)
-    # the columns whose window lies inside the image (c0 = x - h, c1 = x - h + T): contiguous loads, the loop
-    # vectorises; the few others go through c0 and c1
-    x0 = min(h, C)
-    x1 = max(x0, C - T + h + 1)
     tw = np.zeros(C)  # per-column sums of w (no loop-carried dependency along a row: it vectorises)
     rho = np.zeros(C)
     W[:] = 0.0
@@ -109,39 +104,14 @@ def match_weights(A, cur, T, border, W):
             r0 += 1
         if y < border:
             continue
-        # prefix sums pab[x + 1] = sum(cab[:x + 1]) in 4 segments of L columns at once (8 independent chains of
-        # additions instead of 2: the row's prefix sums were the kernel's critical path), then each segment moved
-        # by the sum of the ones before it (cab and cden are zero-padded to 4 L columns)
-        s0 = s1 = s2 = s3 = 0.0
-        t0 = t1 = t2 = t3 = 0.0
-        for i in range(L):
-            s0 += cab[i]
-            s1 += cab[L + i]
-            s2 += cab[2 * L + i]
-            s3 += cab[3 * L + i]
-            t0 += cden[i]
-            t1 += cden[L + i]
-            t2 += cden[2 * L + i]
-            t3 += cden[3 * L + i]
-            pab[i + 1] = s0
-            pab[L + i + 1] = s1
-            pab[2 * L + i + 1] = s2
-            pab[3 * L + i + 1] = s3
-            pden[i + 1] = t0
-            pden[L + i + 1] = t1
-            pden[2 * L + i + 1] = t2
-            pden[3 * L + i + 1] = t3
-        for q in range(1, 4):
-            oab = pab[q * L]
-            oden = pden[q * L]
-            for x in range(q * L + 1, (q + 1) * L + 1):
-                pab[x] += oab
-                pden[x] += oden
-        for x in range(x0):
-            rho[x] = 2.0 * (pab[c1[x]] - pab[c0[x]]) / max(pden[c1[x]] - pden[c0[x]], 1e-30)
-        for x in range(x0, x1):
-            rho[x] = 2.0 * (pab[x - h + T] - pab[x - h]) / max(pden[x - h + T] - pden[x - h], 1e-30)
-        for x in range(x1, C):
+        s1 = 0.0
+        s2 = 0.0
+        for x in range(C):
+            s1 += cab[x]
+            s2 += cden[x]
+            pab[x + 1] = s1
+            pden[x + 1] = s2
+        for x in range(C):
             rho[x] = 2.0 * (pab[c1[x]] - pab[c0[x]]) / max(pden[c1[x]] - pden[c0[x]], 1e-30)
         t = min(1.0, (min(y, R - 1 - y) - border + 1) / T)
         a = A[y]
