@@ -244,7 +244,7 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
         Side ``T`` of the local-correlation window.
     cache : dict, optional
         The spectrum of ``prev`` kept between calls (key ``"F"``: ``scipy.fft.rfft2(prev)``; filled when
-        missing) and work buffers.
+        missing).
     max_steps : int
         Newton steps at most (each is one pass over the spectra; it stops at a step below 1e-3 px).
 
@@ -263,16 +263,15 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
     ky, kx, wts = _fixed(R, C)
     B = np.ascontiguousarray(cur, dtype=np.float32)
     border = min(int(np.ceil(max(abs(d0y), abs(d0x)))) + 2, min(R, C) // 2 - 1)
-    if cache.get("H") is None or cache["H"].shape != F.shape:
-        cache["H"] = np.empty(F.shape, dtype=np.complex64)
-        cache["W"] = np.empty((2, R, C), dtype=np.float32)
     # prev moved by the estimate, exactly (a bilinear interpolation smooths the texture: on the Si(7x7) lattice it
     # made pasted content look like the original and doubled the error)
     ey0 = np.exp(-2j * np.pi * ky * d0y).astype(np.complex64)  # shift theorem, rows
     ex0 = np.exp(-2j * np.pi * kx * d0x).astype(np.complex64)  # and columns
-    A = scipy.fft.irfft2(ramp_product(F, ey0, ex0, cache["H"]), s=(R, C), workers=workers,
-                         overwrite_x=True).astype(np.float32, copy=False)
-    W = cache["W"]  # w B and w A
+    # (fresh buffers: the allocator hands back memory just freed, still in the cache; buffers kept between frames
+    # were colder and measured slower)
+    A = scipy.fft.irfft2(ramp_product(F, ey0, ex0, np.empty(F.shape, dtype=np.complex64)), s=(R, C),
+                         workers=workers, overwrite_x=True).astype(np.float32, copy=False)
+    W = np.empty((2, R, C), dtype=np.float32)  # w B and w A
     if not match_weights(A, B, int(window), border, W) > 0.0:
         return None
     # c(d) = sum w B prev(. - d) from the spectrum of w B, and its twin with A for B, whose gradient at d0 gives dE/dd
