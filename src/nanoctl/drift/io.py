@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -519,7 +520,7 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
     return Stack(stack, px, t, ch, [str(p) for p in paths], unit, notes)
 
 
-def finite_frames(stack: Stack):
+def finite_frames(stack: Stack) -> Iterator[NDArray[np.float64]]:
     """The frames of ``stack`` one at a time, each refused (InputError naming its source) when it holds NaN or inf.
 
     For a stack loaded with ``check_finite=False``: the check then reads each frame just before the measurement
