@@ -26,6 +26,12 @@ a few tenths of a pixel. Here the pixels decide instead:
    same image twice gives exactly 0; its curvature, measured, changed nothing). Without ``E`` (the plain
    masked cross-correlation peak) the energy that the mask lets in or out as ``prev`` moves under it
    biased the estimate (Si(7x7) heavy manipulation 0.22 px instead of 0.06 px at worst, docs/drift.md).
+   The gain is free: ``min_s sum w (B - s prev(. - d))^2 = sum w B^2 - c^2 / E``, so the displacement
+   maximises ``c(d)^2 / E(d)``, whose gradient vanishes where ``c' = s E' / 2`` with ``s = c / E`` (``s = 1``
+   is the plain ``J``). Each frame's gradient image is scaled to unit RMS, so a frame whose rewritten
+   70 % holds other content has another scale than the unmanipulated frame 0 and the plain ``J`` (gain 1)
+   let ``E``'s slope pull the estimate: the Bruker polymer's heavy-manipulation worst frame 0.101 -> 0.079
+   px, Si(7x7) noise and patches 0.064 -> 0.046 (docs/drift.md, "Precision of the pairs").
 
 The weight ``rho^2`` is a soft inlier weight with no threshold to choose: near 1 where the content only
 moved and the image is clean, ``(SNR / (1 + SNR))^2`` where it only moved but is noisy, and about
@@ -215,11 +221,17 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
     # is then exactly 0 at d0; E's curvature (measured) changes nothing, so E is taken to first order about d0
     MA = derivatives(SA, d0)
     half_gE = np.array([MA[1, 0], MA[0, 1]])
+    E0 = float(MA[0, 0])  # E(d0) = sum w A^2
     d = d0.copy()
     for _ in range(int(max_steps)):
         M = derivatives(SB, d)
-        g = np.array([M[1, 0], M[0, 1]]) - half_gE  # -dJ/dd / 2
         H = np.array([[M[2, 0], M[1, 1]], [M[1, 1], M[0, 2]]])
+        # the gain-compensated J (module docstring, step 2): the gradient of c^2 / E over 2 c / E, i.e.
+        # c' - s E' / 2 with the gain s = c / E, and its curvature to first order (s moves with d)
+        E = max(E0 + 2.0 * float(half_gE @ (d - d0)), 1e-3 * E0, 1e-30)
+        gain = float(M[0, 0]) / E
+        g = np.array([M[1, 0], M[0, 1]]) - gain * half_gE
+        H = H + gain * np.outer(half_gE, half_gE) / E
         if not (H[0, 0] < 0 and np.linalg.det(H) > 0):
             return None  # not the curvature of a maximum
         step = -np.linalg.solve(H, g)

@@ -410,7 +410,15 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             # at most ``refine_max_pixels``: the central rows (whole scan lines) of larger frames
             r = _masked(ga, gb, shift, lay, p, prev_fft)
             if r is not None:
+                start = shift
                 shift, iterations = np.array(r), 0
+                for _ in range(3):
+                    if np.abs(shift - start).max() < 0.1:
+                        break
+                    r = _masked(ga, gb, shift, lay, p, prev_fft)
+                    if r is None or np.abs(np.array(r) - start).max() > 1:
+                        break
+                    start, shift = shift, np.array(r)
         if iterations > 0 and prev_fft is not None and "F" not in prev_fft:
             import scipy.fft
 
