@@ -30,8 +30,9 @@ a few tenths of a pixel. Here the pixels decide instead:
    maximises ``c(d)^2 / E(d)``, whose gradient vanishes where ``c' = s E' / 2`` with ``s = c / E`` (``s = 1``
    is the plain ``J``). Each frame's gradient image is scaled to unit RMS, so a frame whose rewritten
    70 % holds other content has another scale than the unmanipulated frame 0 and the plain ``J`` (gain 1)
-   let ``E``'s slope pull the estimate: the Bruker polymer's heavy-manipulation worst frame 0.101 -> 0.079
-   px, Si(7x7) noise and patches 0.064 -> 0.046 (docs/drift.md, "Precision of the pairs").
+   let ``E``'s slope pull the estimate. With the restart from its own result (``estimate.py``): the Bruker
+   polymer's heavy-manipulation worst frame 0.101 -> 0.079 px, Si(7x7) noise and patches 0.064 -> 0.046
+   (docs/drift.md, "Precision of the pairs").
 
 The weight ``rho^2`` is a soft inlier weight with no threshold to choose: near 1 where the content only
 moved and the image is clean, ``(SNR / (1 + SNR))^2`` where it only moved but is noisy, and about
