@@ -149,8 +149,8 @@ def manipulated_sequence(img, *, n=12, seed=0, keep=0.3, cell=32, noise=0.03):
 
 _HEAVY = ([(n, s) for s in (0, 1, 2) for n in ("asd_dna", "asd_lattice", "sxm_si7x7", "spm_polymer")]
           + [("spm_polymer", s) for s in (3, 4, 5)] + [("sxm_si7x7", 5)])
-_Y_PRECISION = ("0.116 px at worst: the y precision of single pairs on this STM image, 0.05-0.14 px with 70 % of "
-                "the area rewritten, noise-limited (docs/drift.md, 'Precision of the pairs')")
+_Y_PRECISION = ("0.116 px at worst: single pairs 0.05-0.14 px off in y, which the horizontal gradient of Eq. (2) "
+                "carries only through this STM image's noisy texture (docs/drift.md, 'Precision of the pairs')")
 
 
 @pytest.mark.parametrize("name, seed", [
