@@ -10,14 +10,15 @@ from nanoctl.drift.estimate import EstimatorParams, _thinned, min_inliers, prepa
 
 
 def _full_spectrum_moments(g, f, d):
-    """dc/dd and d2c/dd2 of c(d) = sum_k G(k) conj(F(k)) exp(2 pi i k.d) / N over the FULL 2-D spectrum (numpy, complex128)."""
+    """c, dc/dd and d2c/dd2 of c(d) = sum_k G(k) conj(F(k)) exp(2 pi i k.d) / N over the FULL 2-D spectrum (numpy, complex128)."""
     R, C = g.shape
     S = np.fft.fft2(g) * np.conj(np.fft.fft2(f))
     ky = np.fft.fftfreq(R)[:, None]
     kx = np.fft.fftfreq(C)[None, :]
     e = S * np.exp(2j * np.pi * (ky * d[0] + kx * d[1])) / (R * C)
     a, b = 2j * np.pi * ky, 2j * np.pi * kx
-    return np.array([np.sum(e * a), np.sum(e * b), np.sum(e * a * a), np.sum(e * a * b), np.sum(e * b * b)]).real
+    return np.array([np.sum(e), np.sum(e * a), np.sum(e * b), np.sum(e * a * a), np.sum(e * a * b),
+                     np.sum(e * b * b)]).real
 
 
 @pytest.mark.parametrize("shape", [(12, 10), (11, 9)], ids=["even", "odd"])
@@ -37,7 +38,7 @@ def test_cross_moments_match_full_spectrum_and_pure_twin(shape):
     d = (0.37, -1.21)
     want = np.stack([_full_spectrum_moments(g[n].astype(np.float64), f.astype(np.float64), d) for n in range(2)])
     for fn in (_masked.cross_moments, pure(_masked.cross_moments)):
-        got = fn(G, F, d[0], d[1], C, wts, np.empty((2, 5)))
+        got = fn(G, F, d[0], d[1], C, wts, np.empty((2, 6)))
         # complex64 spectra (float32 rounding of G and F, ~1e-7 relative) summed in float64
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-5 * np.abs(want).max())
     # and the first derivative is that of the correlation itself: a central difference of c(d) in y
@@ -50,7 +51,8 @@ def test_cross_moments_match_full_spectrum_and_pure_twin(shape):
         return (np.sum(S * np.exp(2j * np.pi * (ky * dd[0] + kx * dd[1]))) / (R * C)).real
 
     fd = (c((d[0] + h, d[1])) - c((d[0] - h, d[1]))) / (2 * h)
-    np.testing.assert_allclose(want[0, 0], fd, rtol=1e-6)
+    np.testing.assert_allclose(want[0, 1], fd, rtol=1e-6)
+    np.testing.assert_allclose(want[0, 0], c(d), rtol=1e-9)
 
 
 def _texture(rng, shape=(96, 128)):

@@ -26,6 +26,13 @@ a few tenths of a pixel. Here the pixels decide instead:
    same image twice gives exactly 0; its curvature, measured, changed nothing). Without ``E`` (the plain
    masked cross-correlation peak) the energy that the mask lets in or out as ``prev`` moves under it
    biased the estimate (Si(7x7) heavy manipulation 0.22 px instead of 0.06 px at worst, docs/drift.md).
+   The gain is free: ``min_s sum w (B - s prev(. - d))^2 = sum w B^2 - c^2 / E``, so the displacement
+   maximises ``c(d)^2 / E(d)``, whose gradient vanishes where ``c' = s E' / 2`` with ``s = c / E`` (``s = 1``
+   is the plain ``J``). Each frame's gradient image is scaled to unit RMS, so a frame whose rewritten
+   70 % holds other content has another scale than the unmanipulated frame 0 and the plain ``J`` (gain 1)
+   let ``E``'s slope pull the estimate. With the restart from its own result (``estimate.py``): the Bruker
+   polymer's heavy-manipulation worst frame 0.101 -> 0.079 px, Si(7x7) noise and patches 0.064 -> 0.046
+   (docs/drift.md, "Precision of the pairs").
 
 The weight ``rho^2`` is a soft inlier weight with no threshold to choose: near 1 where the content only
 moved and the image is clean, ``(SNR / (1 + SNR))^2`` where it only moved but is noisy, and about
@@ -147,7 +154,7 @@ def cross_moments(G, F, dy, dx, C, wts, out):
 
     ``c_n(d) = sum_k G[n, k] conj(F[k]) exp(2 pi i (k_y d_y + k_x d_x)) / (R C)`` (the inverse DFT of the
     cross-power of Eq. (8), paper 2, at one sub-pixel point) over half spectra (rfft layout of ``R x C`` images,
-    Hermitian weights ``wts``; ``k`` in cycles per px). Writes ``out[n] = (dc/dd_y, dc/dd_x, d2c/dd_y^2,
+    Hermitian weights ``wts``; ``k`` in cycles per px). Writes ``out[n] = (c, dc/dd_y, dc/dd_x, d2c/dd_y^2,
     d2c/dd_y dd_x, d2c/dd_x^2)``. One pass over the spectra, the cross-power formed on the fly (never stored):
     per column the sums over the rows of ``exp(2 pi i k_y d_y) k_y^m G conj(F)`` (m = 0, 1, 2; the loop along a
     row vectorises), then those combined with the column factors.
@@ -189,6 +196,7 @@ def cross_moments(G, F, dy, dx, C, wts, out):
     N = R * C
     for n in range(nn):
         qn = q[n]
+        v0 = 0.0  # Re sum e          -> c = v0 / N
         a1 = 0.0  # Im sum e k_y      -> dc/dd_y = -2 pi a1 / N
         a2 = 0.0  # Re sum e k_y^2    -> d2c/dd_y^2 = -(2 pi)^2 a2 / N
         b0 = 0.0  # Im sum e k_x      -> dc/dd_x
@@ -199,16 +207,18 @@ def cross_moments(G, F, dy, dx, C, wts, out):
             ph = tp * kx * dx
             xr = wts[j] * np.cos(ph)
             xi = wts[j] * np.sin(ph)
+            v0 += xr * qn[0, j] - xi * qn[1, j]
             a1 += xr * qn[3, j] + xi * qn[2, j]
             a2 += xr * qn[4, j] - xi * qn[5, j]
             b0 += kx * (xr * qn[1, j] + xi * qn[0, j])
             b1 += kx * (xr * qn[2, j] - xi * qn[3, j])
             c0 += kx * kx * (xr * qn[0, j] - xi * qn[1, j])
-        out[n, 0] = -tp * a1 / N
-        out[n, 1] = -tp * b0 / N
-        out[n, 2] = -tp * tp * a2 / N
-        out[n, 3] = -tp * tp * b1 / N
-        out[n, 4] = -tp * tp * c0 / N
+        out[n, 0] = v0 / N
+        out[n, 1] = -tp * a1 / N
+        out[n, 2] = -tp * b0 / N
+        out[n, 3] = -tp * tp * a2 / N
+        out[n, 4] = -tp * tp * b1 / N
+        out[n, 5] = -tp * tp * c0 / N
     return out
 
 
@@ -276,18 +286,24 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
         return None
     # c(d) = sum w B prev(. - d) from the spectrum of w B, and its twin with A for B, whose gradient at d0 gives dE/dd
     G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
-    M = cross_moments(G, F, d0y, d0x, C, wts, np.empty((2, 5)))
+    M = cross_moments(G, F, d0y, d0x, C, wts, np.empty((2, 6)))
     # dE/dd at d0 = 2 sum w A d(prev(. - d))/dd = 2 dc_A/dd: with B = A (the same image twice) the gradient of J
     # is then exactly 0 at d0; E's curvature (measured) changes nothing, so E is taken to first order about d0
-    hy, hx = M[1, 0], M[1, 1]
+    E0, hy, hx = M[1, 0], M[1, 1], M[1, 2]  # E(d0) = sum w A^2, and dE/dd / 2
     dy, dx = d0y, d0x
     m = M[0]
     GB = G[:1]
     for it in range(int(max_steps)):
         if it > 0:
-            m = cross_moments(GB, F, dy, dx, C, wts, np.empty((1, 5)))[0]
-        gy, gx = m[0] - hy, m[1] - hx  # -dJ/dd / 2
-        h00, h01, h11 = m[2], m[3], m[4]
+            m = cross_moments(GB, F, dy, dx, C, wts, np.empty((1, 6)))[0]
+        # the gain-compensated J (module docstring, step 2): the gradient of c^2 / E over 2 c / E, i.e.
+        # c' - s E' / 2 with the gain s = c / E, and its curvature to first order (s moves with d)
+        E = max(E0 + 2.0 * (hy * (dy - d0y) + hx * (dx - d0x)), 1e-3 * E0, 1e-30)
+        gain = m[0] / E
+        gy, gx = m[1] - gain * hy, m[2] - gain * hx
+        h00 = m[3] + gain * hy * hy / E
+        h01 = m[4] + gain * hy * hx / E
+        h11 = m[5] + gain * hx * hx / E
         det = h00 * h11 - h01 * h01
         if not (h00 < 0 and det > 0):
             return None  # not the curvature of a maximum
