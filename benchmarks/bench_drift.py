@@ -81,28 +81,32 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     p = EstimatorParams()
     with threadpool_limits(1):
         main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "w"), "--quiet"])  # warm-up
-        runs, cpu = [], []
-        for _ in range(3):
+        # each run length timed 5 times, alternately; the extra frame's cost from the two minima (a difference
+        # of single runs went negative once, 2026-12-16: one slow 2-frame run)
+        t2s, t40s, c2s, c40s = [], [], [], []
+        for _ in range(5):
             t0, c0 = time.perf_counter(), time.process_time()
             assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
-            t2, c2 = time.perf_counter() - t0, time.process_time() - c0
+            t2s.append(time.perf_counter() - t0)
+            c2s.append(time.process_time() - c0)
             t0, c0 = time.perf_counter(), time.process_time()
             assert main(["drift", "estimate", str(tmp_path / "s40.npy"), "--out", str(tmp_path / "o40"),
                          "--quiet"]) == 0
-            t40, c40 = time.perf_counter() - t0, time.process_time() - c0
-            runs.append((t40 - t2) / 38)
-            cpu.append((c40 - c2) / 38)
+            t40s.append(time.perf_counter() - t0)
+            c40s.append(time.process_time() - c0)
         g = [_grad(f, p) for f in seq512.frames]
         lay, _ = prepare(g[0].shape, p)
         t0, c0 = time.perf_counter(), time.process_time()
         for k in range(1, 40):
             _skimage_blocks(lay, g[k - 1], g[k], 20)
         sk, skc = (time.perf_counter() - t0) / 39, (time.process_time() - c0) / 39
-    ours, ours_cpu = min(runs), min(cpu)
+    ours, ours_cpu = (min(t40s) - min(t2s)) / 38, (min(c40s) - min(c2s)) / 38
+    runs = [t / 38 for t in t40s]  # the 40-frame runs per frame, for the spread
     rows = (tmp_path / "o40" / "drift.csv").read_text().splitlines()[1:]
     est = np.array([[float(r.split(",")[3]), float(r.split(",")[2])] for r in rows])
     err = np.abs(est - seq512.drift_px).max()
-    print(f"\nCLI per extra 512 x 512 frame: {1e3 * ours:.1f} ms (runs {[round(1e3 * x, 1) for x in runs]}); "
+    print(f"\nCLI per extra 512 x 512 frame: {1e3 * ours:.1f} ms (40-frame runs per frame "
+          f"{[round(1e3 * x, 1) for x in runs]} ms, 2-frame runs {[round(1e3 * x) for x in t2s]} ms); "
           f"per-block skimage loop (upsample 20) over the same pairs: {1e3 * sk:.1f} ms per frame; "
           f"ratio {sk / ours:.2f}x; CPU time per frame: ours {1e3 * ours_cpu:.1f} ms, skimage loop {1e3 * skc:.1f} ms, "
           f"ratio {skc / ours_cpu:.2f}x; cumulative error max {err:.3f} px")

@@ -158,9 +158,10 @@ def _plain_shape_errors() -> bool:
 _PLAIN_SHAPE_ERRORS = _plain_shape_errors()
 
 #: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run, in one
-#: process [s] (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine: 118 - 39 s one
-#: experiment at a time; 60 - 20 s with two at a time, i.e. 40 s per lane); the notice quotes it per lane.
-COLD_EXTRA_S = 80
+#: process [s] (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine, 14eccb7: 102.5 - 37.7 s
+#: one experiment at a time; 47-51 - 18-19 s with two at a time, i.e. about 30 s per lane); the notice quotes it
+#: per lane.
+COLD_EXTRA_S = 65
 
 
 def cache_is_cold(folder: str | Path | None = None) -> bool:
