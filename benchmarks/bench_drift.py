@@ -4,8 +4,8 @@
 
 - one 512 x 512 frame pair with 64 blocks of 64 x 64 px (extended 128 x 128): our pipeline for one pair
   against a loop of ``skimage.registration.phase_cross_correlation`` over the same 64 blocks;
-- the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (a 40-frame run minus a 2-frame run, one
-  process, one thread), beside the per-block skimage loop (upsample 20) over the consecutive pairs of the
+- the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (the fastest of five 40-frame runs minus the
+  fastest of five 2-frame runs, one process, one thread), beside the per-block skimage loop (upsample 20) over the consecutive pairs of the
   same run; the ratio is printed;
 - 1000 frames of 256 x 256 (a real HS-AFM frame moved by exact shifts) streamed from a generator: the
   peak memory traced stays far below the 524 MB the frames would take;

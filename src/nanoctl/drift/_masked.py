@@ -20,8 +20,8 @@ a few tenths of a pixel. Here the pixels decide instead:
        c(d) = sum_x w(x) B(x) prev(x - d),     E(d) = sum_x w(x) prev^2(x - d),
 
    ``c`` evaluated exactly for any sub-pixel ``d`` from the spectrum ``rfft2(w B) conj(rfft2(prev))``
-   (the inverse DFT at one point and its first and second derivatives: two vector-matrix-vector
-   products per Newton step, no grid), ``E`` to first order about ``d0``, its gradient
+   (the inverse DFT at one point, its value and its first and second derivatives, in one pass over the
+   spectra per Newton step, :func:`cross_moments`; no grid), ``E`` to first order about ``d0``, its gradient
    ``dE/dd = 2 sum w A d(prev(. - d))/dd`` from ``rfft2(w A) conj(rfft2(prev))`` the same way (so that the
    same image twice gives exactly 0; its curvature, measured, changed nothing). Without ``E`` (the plain
    masked cross-correlation peak) the energy that the mask lets in or out as ``prev`` moves under it
@@ -39,7 +39,7 @@ moved and the image is clean, ``(SNR / (1 + SNR))^2`` where it only moved but is
 ``1 / n`` (the squared sampling spread of a correlation over ``n`` independent pixels) where the content
 is new. Measured on the heavy-manipulation and noisy sequences of tests/drift (seeds 0-2, docs/drift.md)
 it beat both a binary mask (``rho`` above 3 spreads of the negative ``rho`` values, which only unrelated
-content gives) and the weight ``rho``. Newton steps on ``J`` use its exact curvature; a Gauss-Newton
+content gives) and the weight ``rho``. The Newton steps use the exact curvature; a Gauss-Newton
 (Lucas-Kanade [1]_) step would use the curvature of the noisy gradient images, several times too large
 where the gradients are noise-dominated: slow convergence from a start a few tenths of a pixel off.
 
@@ -150,7 +150,7 @@ def ramp_product(F, ey, ex, out):
 
 @kernel
 def cross_moments(G, F, dy, dx, C, wts, out):
-    """The cross-correlation ``c_n(d)`` of ``G[n]`` and ``F`` at ``d = (dy, dx)``: its first and second derivatives.
+    """The cross-correlation ``c_n(d)`` of ``G[n]`` and ``F`` at ``d = (dy, dx)``, and its first and second derivatives.
 
     ``c_n(d) = sum_k G[n, k] conj(F[k]) exp(2 pi i (k_y d_y + k_x d_x)) / (R C)`` (the inverse DFT of the
     cross-power of Eq. (8), paper 2, at one sub-pixel point) over half spectra (rfft layout of ``R x C`` images,
