@@ -133,9 +133,10 @@ def _drift_figure(t, drift_px, px, path: Path) -> None:
 def _estimate(args: argparse.Namespace):
     """Load, check the options that need the stack, measure: ``(stack, result)``; nothing is written."""
     from nanoctl.drift.estimate import estimate_sequence
-    from nanoctl.drift.io import finite_frames, load_stack
+    from nanoctl.drift.io import load_stack
 
-    # NaN and inf are refused frame by frame as the measurement reads them (a memory-mapped .npy is read once)
+    # NaN and inf are refused frame by frame as the measurement reads them (a memory-mapped .npy is read once: the
+    # check comes from the gradient's own pass, estimate_sequence)
     stack = load_stack(args.inputs, channel=args.channel, pixel_size_nm=_pixel_size(args.pixel_size_nm),
                        interval_s=args.interval_s, check_finite=False)
     K = stack.frames.shape[0]
@@ -148,7 +149,7 @@ def _estimate(args: argparse.Namespace):
     params = _params(args)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = estimate_sequence(finite_frames(stack), params)
+        res = estimate_sequence(stack.frames, params, where=stack.where)
     for w in caught:
         print(f"nanoctl: warning: {w.message}", flush=True)
     return stack, res

@@ -152,7 +152,7 @@ def block_motion(prev: NDArray[np.float32], cur: NDArray[np.float32], layout: Bl
         if not cached:
             _block_spectra(stp, b0, b1, wy, Wx, Bx, Fprev[b0:b1], workers)  # Eq. (6), paper 2
         wh = white[:n]
-        whiten(Fprev[b0:b1], Fcur[b0:b1], wh, mag[b0:b1])  # Eqs. (8)-(9), paper 2
+        whiten(Fprev[b0:b1].view(np.float32), Fcur[b0:b1].view(np.float32), wh.view(np.float32), mag[b0:b1])  # (8)-(9)
         if expect is not None:
             _local_surfaces(wh, centres[b0:b1], int(radius), Bx, local[b0:b1])
             dc[b0:b1] = wh[:, 0, 0].real
@@ -195,16 +195,18 @@ def _overlap(shape: tuple[int, int], layout: BlockLayout, d: NDArray[np.float64]
     return np.clip(h, 0, None) * np.clip(w, 0, None) / (by * bx)
 
 
-_LOCAL_CACHE: dict[tuple[int, int, int, int, int], tuple[NDArray[np.float32], ...]] = {}
+_LOCAL_CACHE: dict[tuple[int, int, int, int, int], tuple[NDArray[np.float32], NDArray[np.float32]]] = {}
 
 
 def _local_kernels(By: int, Bx: int, radius: int, cy: int, cx: int) -> tuple[NDArray[np.float32], ...]:
     """Matrix-DFT factors of the inverse transform (Eq. (11), paper 2) on the integer grid ``c + (-radius..radius)``.
 
     ``Re(Ey @ W @ Ex)`` of a half spectrum ``W`` (rfft layout, Hermitian weights in ``Ex``) is ``B_y B_x``
-    times the surface ``irfft2(W)`` at those points. Returned in real form (cached): ``Re Ey``, ``Im Ey`` and
-    ``Xr``, the matrix that maps the interleaved real and imaginary parts of a row of ``W`` to the real and
-    imaginary parts of that row times ``Ex`` (one real product instead of a complex one: faster).
+    times the surface ``irfft2(W)`` at those points. Returned in real form (cached): ``Xr``, the matrix that maps
+    the interleaved real and imaginary parts of a row of ``W`` to the real and imaginary parts of that row times
+    ``Ex`` (one real product instead of a complex one: faster), and ``Ey2``, whose interleaved columns
+    ``Re Ey``, ``-Im Ey`` take the real part of ``Ey`` times those rows in one product (``X`` of shape
+    ``(B_y, 2 n)`` read as ``(2 B_y, n)``: rows ``2 i`` and ``2 i + 1`` are row ``i``'s real and imaginary parts).
     """
     key = (By, Bx, radius, cy, cx)
     v = _LOCAL_CACHE.get(key)
@@ -223,9 +225,11 @@ def _local_kernels(By: int, Bx: int, radius: int, cy: int, cx: int) -> tuple[NDA
         # (a + i b)(c + i d) = (ac - bd) + i (ad + bc): rows 2k (a) and 2k + 1 (b) of the interleaved input
         Xr[0::2, :n], Xr[0::2, n:] = Ex.real, Ex.imag
         Xr[1::2, :n], Xr[1::2, n:] = -Ex.imag, Ex.real
+        Ey2 = np.empty((n, 2 * By), dtype=np.float32)
+        Ey2[:, 0::2], Ey2[:, 1::2] = Ey.real, -Ey.imag  # Re((a + i b)(c + i d)) = ac - bd
         if len(_LOCAL_CACHE) > 256:
             _LOCAL_CACHE.clear()
-        v = _LOCAL_CACHE[key] = (Ey.real.astype(np.float32), Ey.imag.astype(np.float32), Xr)
+        v = _LOCAL_CACHE[key] = (Ey2, Xr)
     return v
 
 
@@ -245,11 +249,11 @@ def _local_surfaces(white: NDArray[np.complex64], centres: NDArray[np.int64], ra
             found.setdefault((int(centres[b, 0]), int(centres[b, 1])), []).append(b)
         groups = [(c, np.array(sel)) for c, sel in found.items()]
     for c, sel in groups:
-        Eyr, Eyi, Xr = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
+        Ey2, Xr = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
         W = white[sel]
         X = W.view(np.float32).reshape(-1, 2 * nh) @ Xr  # each row of W times Ex: real parts | imaginary parts
         m = W.shape[0]
-        out[sel] = (Eyr @ X[:, :n].reshape(m, By, n) - Eyi @ X[:, n:].reshape(m, By, n)) / (By * Bx)  # Eq. (11)
+        out[sel] = (Ey2 @ X.reshape(m, 2 * By, n)) / (By * Bx)  # Eq. (11), paper 2: Re(Ey @ (W Ex))
     return out
 
 

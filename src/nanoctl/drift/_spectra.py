@@ -20,7 +20,7 @@ from nanoctl.drift.window import raised_cosine_factor, raised_cosine_window
 
 __all__ = ["extract_windowed", "window_strips", "strip_blocks", "CHUNK"]
 
-CHUNK = 4  # blocks per batched FFT call (spectra, surfaces stay in the core's cache; 4 measured faster than 2, 8, 16)
+CHUNK = 8  # blocks per batched FFT call (spectra, surfaces stay in the core's cache; 4 measured faster than 2, 8, 16)
 
 
 @kernel

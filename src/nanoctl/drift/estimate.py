@@ -267,18 +267,25 @@ def check_frames(frames: ArrayLike | list, *, where: str = "frames") -> list[NDA
 
 def _grad(h: NDArray[np.float64], p: EstimatorParams) -> NDArray[np.float32]:
     """Optional Gaussian low-pass, then the gradient image of Eq. (2), paper 2."""
+    return _gradient(h, p)[0]
+
+
+def _gradient(h: NDArray[np.float64], p: EstimatorParams) -> tuple[NDArray[np.float32], float]:
+    """:func:`_grad` and the gradient's RMS before scaling (NaN or inf when ``h`` holds NaN or inf)."""
     if p.smooth_px > 0:
         from scipy.ndimage import gaussian_filter
 
         h = gaussian_filter(h, p.smooth_px, mode="nearest")
     if p.gradient != "none":
         # one compiled pass: the gradient and the unit-RMS scaling below
-        return unit_gradient(np.ascontiguousarray(h, dtype=np.float64), p.gradient == "vertical",
-                             np.empty(h.shape, dtype=np.float32))
+        rms = np.empty(1)
+        g = unit_gradient(np.ascontiguousarray(h, dtype=np.float64), p.gradient == "vertical",
+                          np.empty(h.shape, dtype=np.float32), rms)
+        return g, float(rms[0])
     g = gradient_image(h, p.gradient, dtype=np.float64)
     # scale to unit RMS: heights in metres (~1e-9) would make float32 spectra products denormal (slow, inexact)
     s = float(np.sqrt(np.mean(g * g)))
-    return (g / s if s > 0 else g).astype(np.float32)
+    return (g / s if s > 0 else g).astype(np.float32), s
 
 
 def prepare(shape: tuple[int, int], params: EstimatorParams) -> tuple[BlockLayout, EstimatorParams]:
@@ -612,7 +619,7 @@ class SequenceResult:
 
 
 def _check_frame(f: ArrayLike, k: int, shape: tuple[int, int] | None, where: str) -> NDArray[np.float64]:
-    """One frame of a sequence: 2-D, finite, the shape of the first, at least 8 x 8 px."""
+    """One frame of a sequence: 2-D, the shape of the first, at least 8 x 8 px (finite: :func:`_check_finite`)."""
     a = np.asarray(f, dtype=np.float64)
     if a.ndim != 2:
         raise InputError(f"{where}: frame {k} is not 2-D (shape {a.shape}).")
@@ -620,9 +627,14 @@ def _check_frame(f: ArrayLike, k: int, shape: tuple[int, int] | None, where: str
         raise InputError(f"{where}: frame {k} has shape {a.shape}, frame 0 has {shape}; all frames must match.")
     if min(a.shape) < 8:
         raise InputError(f"{where}: frames of {a.shape[0]} x {a.shape[1]} px are too small (need >= 8 px per side).")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{where}: frame {k} contains NaN or inf values.")
     return a
+
+
+def _check_finite(a: NDArray[np.float64], rms: float, k: int, where: str) -> None:
+    """Refuse a frame holding NaN or inf; ``rms`` (:func:`_gradient`) is finite for every finite frame whose squared
+    differences do not overflow, so the frame is read again only when it is not (one pass over the frame saved)."""
+    if not np.isfinite(rms) and not np.all(np.isfinite(a)):
+        raise InputError(f"{where}: frame {k} contains NaN or inf values.")
 
 
 def _drop_unconfirmed(K: int, edges: list, strong: float, tried: list[tuple[int, int]]
@@ -816,7 +828,8 @@ class _Linker:
         k = self.K
         h = _check_frame(frame, k, self.shape, self.where)
         if self.p is None:
-            g = _grad(h, self.p0)
+            g, rms = _gradient(h, self.p0)
+            _check_finite(h, rms, k, self.where)
             self.lay, self.p = prepare(g.shape, self.p0)
             # Deviation (speed): the neighbour measurement (a small step) skips the residual iteration of the
             # sub-pixel step; the keyframe measurement keeps it
@@ -827,7 +840,8 @@ class _Linker:
             self.p_local = self.p
             self.shape = h.shape
         else:
-            g = _grad(h, self.p)
+            g, rms = _gradient(h, self.p)
+            _check_finite(h, rms, k, self.where)
         self.heights[k], self.grads[k] = h, g
         self.K += 1
         p = self.p
@@ -947,7 +961,7 @@ class _Linker:
 
 
 def estimate_sequence(frames: ArrayLike | list | Iterable, params: EstimatorParams | None = None, *,
-                      progress=None) -> SequenceResult:
+                      progress=None, where: str = "estimate_sequence") -> SequenceResult:
     """Drift of every frame relative to the origin frame, from keyframe and neighbour measurements solved globally.
 
     Each frame is measured directly against a keyframe (and against the previous frame); the keyframe is
@@ -964,6 +978,8 @@ def estimate_sequence(frames: ArrayLike | list | Iterable, params: EstimatorPara
     params : EstimatorParams, optional
     progress : callable, optional
         Called with no arguments after each frame (e.g. a tqdm ``update``).
+    where : str
+        What the frames are (e.g. the file they came from), named in the error on a bad frame.
 
     Returns
     -------
@@ -977,7 +993,7 @@ def estimate_sequence(frames: ArrayLike | list | Iterable, params: EstimatorPara
     p = params or EstimatorParams()
     if isinstance(frames, np.ndarray) and frames.ndim != 3:
         raise InputError(f"estimate_sequence: expected a stack (frames, rows, columns), got shape {frames.shape}.")
-    lk = _Linker(p, "estimate_sequence")
+    lk = _Linker(p, where)
     for f in frames:
         lk.add(f)
         if progress is not None:

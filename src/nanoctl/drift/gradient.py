@@ -65,11 +65,13 @@ def gradient_image(h: ArrayLike, kind: str = "horizontal", *, dtype: type = np.f
 
 
 @kernel
-def unit_gradient(h, vertical, out):
+def unit_gradient(h, vertical, out, rms_out):
     """``out`` = the gradient of Eq. (2), paper 2 (horizontal, or vertical), scaled to unit RMS (float32 output).
 
     The same values as ``gradient_image(h, kind) / rms`` computed in float64, in two passes over ``h``
-    without temporaries; an all-zero gradient stays 0.
+    without temporaries; an all-zero gradient stays 0. ``rms_out[0]`` is the RMS before scaling: every
+    pixel enters a difference (at least 2 px per side), so it is NaN or inf whenever ``h`` holds NaN or inf
+    (the caller's finiteness check needs no pass of its own), and finite otherwise unless the squares overflow.
     """
     R, C = h.shape
     acc = np.zeros(C)
@@ -89,6 +91,7 @@ def unit_gradient(h, vertical, out):
     for j in range(C):
         s += acc[j]
     rms = np.sqrt(s / (R * C))
+    rms_out[0] = rms
     inv = 1.0 / rms if rms > 0 else 1.0
     for i in range(R):
         row = h[i]

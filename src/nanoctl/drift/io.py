@@ -81,6 +81,11 @@ class Stack:
     height_unit: str = ""
     notes: list[str] = field(default_factory=list)
 
+    @property
+    def where(self) -> str:
+        """What the frames are, for messages: the file, or the number of files."""
+        return self.sources[0] if len(self.sources) == 1 else f"the stack of {len(self.sources)} files"
+
 
 def _quiet_afmreader() -> None:
     try:
@@ -461,9 +466,10 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
     interval_s : float, optional  [s]
         Frame interval; overrides the metadata.
     check_finite : bool
-        Refuse NaN or inf values here (reads every frame). False leaves that to the caller, e.g. frame by
-        frame through :func:`finite_frames` as the measurement reaches each frame (a memory-mapped ``.npy``
-        stack is then read once, not twice).
+        Refuse NaN or inf values here (reads every frame). False leaves that to the caller:
+        :func:`~nanoctl.drift.estimate.estimate_sequence` refuses them frame by frame from its gradient pass (a
+        memory-mapped ``.npy`` stack is then read once, not twice), or :func:`finite_frames` checks each frame
+        as a loop of one's own reaches it.
 
     Returns
     -------
@@ -526,8 +532,7 @@ def finite_frames(stack: Stack) -> Iterator[NDArray[np.float64]]:
     For a stack loaded with ``check_finite=False``: the check then reads each frame just before the measurement
     does (the frame is still in the cache when the measurement reads it).
     """
-    where = stack.sources[0] if len(stack.sources) == 1 else f"the stack of {len(stack.sources)} files"
     for k, f in enumerate(stack.frames):
         if not np.isfinite(f).all():
-            raise InputError(f"{where}: frame {k} contains NaN or inf values.")
+            raise InputError(f"{stack.where}: frame {k} contains NaN or inf values.")
         yield f
