@@ -233,27 +233,41 @@ def _local_kernels(By: int, Bx: int, radius: int, cy: int, cx: int) -> tuple[NDA
     return v
 
 
+_RAMP_CACHE: dict[tuple[int, int, int, int], NDArray[np.complex64]] = {}
+
+
+def _ramp(By: int, Bx: int, dy: int, dx: int) -> NDArray[np.complex64]:
+    """``exp(2 pi i (k_y d_y / B_y + k_x d_x / B_x))`` in the half-spectrum (rfft) layout (cached): times a
+    spectrum, it moves the surface's evaluation grid by the integer ``(d_y, d_x)`` (shift theorem)."""
+    key = (By, Bx, dy, dx)
+    v = _RAMP_CACHE.get(key)
+    if v is None:
+        ky = np.fft.fftfreq(By) * By
+        kx = np.arange(Bx // 2 + 1, dtype=np.float64)
+        v = np.exp(2j * np.pi * (np.outer(ky * dy / By, np.ones(kx.size)) + kx * dx / Bx)).astype(np.complex64)
+        if len(_RAMP_CACHE) > 256:
+            _RAMP_CACHE.clear()
+        _RAMP_CACHE[key] = v
+    return v
+
+
 def _local_surfaces(white: NDArray[np.complex64], centres: NDArray[np.int64], radius: int, Bx: int,
                     out: NDArray[np.float64]) -> NDArray[np.float64]:
     """Phase-correlation surfaces (Eq. (11), paper 2) of whitened cross-powers on the grids ``centres[b] + (-radius..radius)``.
 
-    A matrix DFT per group of blocks with the same centre (:func:`_local_kernels`).
+    One matrix DFT for the batch (:func:`_local_kernels`) about the centre of its middle block; a block whose
+    window was clipped at the image edge has another centre, and its ``white`` is multiplied in place by the
+    phase ramp of the difference (:func:`_ramp`; the DC term, 1, is unchanged). Before, such blocks were
+    their own group: a copy of the batch and a second product, in nearly every batch of a drifting sequence.
     """
     nb, By, nh = white.shape
     n = 2 * radius + 1
-    if np.all(centres == centres[0]):
-        groups = [(centres[0], slice(None))]  # the usual case: one matrix product for the whole batch
-    else:
-        found: dict[tuple[int, int], list[int]] = {}
-        for b in range(nb):
-            found.setdefault((int(centres[b, 0]), int(centres[b, 1])), []).append(b)
-        groups = [(c, np.array(sel)) for c, sel in found.items()]
-    for c, sel in groups:
-        Ey2, Xr = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
-        W = white[sel]
-        X = W.view(np.float32).reshape(-1, 2 * nh) @ Xr  # each row of W times Ex: real parts | imaginary parts
-        m = W.shape[0]
-        out[sel] = (Ey2 @ X.reshape(m, 2 * By, n)) / (By * Bx)  # Eq. (11), paper 2: Re(Ey @ (W Ex))
+    c = centres[nb // 2]
+    for b in np.nonzero(np.any(centres != c, axis=1))[0]:
+        white[b] *= _ramp(By, Bx, int(centres[b, 0] - c[0]), int(centres[b, 1] - c[1]))
+    Ey2, Xr = _local_kernels(By, Bx, radius, int(c[0]), int(c[1]))
+    X = white.view(np.float32).reshape(-1, 2 * nh) @ Xr  # each row of W times Ex: real parts | imaginary parts
+    out[...] = (Ey2 @ X.reshape(nb, 2 * By, n)) / (By * Bx)  # Eq. (11), paper 2: Re(Ey @ (W Ex))
     return out
 
 
