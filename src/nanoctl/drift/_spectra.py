@@ -20,7 +20,10 @@ from nanoctl.drift.window import raised_cosine_factor, raised_cosine_window
 
 __all__ = ["extract_windowed", "window_strips", "strip_blocks", "CHUNK"]
 
-CHUNK = 8  # blocks per batched FFT call (spectra, surfaces stay in the core's cache; 4 measured faster than 2, 8, 16)
+# blocks per batched FFT call (spectra and surfaces stay in the core's cache): 16 measured fastest on a 512 x 512
+# sequence, 2026-12-16 (per frame 9.8 ms against 10.1 with 8, 10.1 with 32, 10.5 with 64, 10.7 with 4), once
+# the local surfaces were one product per batch; 4 was fastest before, with two products per batch
+CHUNK = 16
 
 
 @kernel
