@@ -5,8 +5,9 @@
 - one 512 x 512 frame pair with 64 blocks of 64 x 64 px (extended 128 x 128): our pipeline for one pair
   against a loop of ``skimage.registration.phase_cross_correlation`` over the same 64 blocks;
 - the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (the fastest of five 40-frame runs minus the
-  fastest of five 2-frame runs, one process, one thread), beside the per-block skimage loop (upsample 20) over the consecutive pairs of the
-  same run; the ratio is printed;
+  fastest of five 2-frame runs, one process, one thread), beside the per-block skimage loop (upsample 20) over
+  the consecutive pairs of the same run (its fastest of five passes, each timed between our runs); the ratio is
+  printed;
 - 1000 frames of 256 x 256 (a real HS-AFM frame moved by exact shifts) streamed from a generator: the
   peak memory traced stays far below the 524 MB the frames would take;
 - the real 142-frame ``sample_0.asd`` (AFMReader 0.0.7 sdist; not stored in ../shared, see its MANIFEST) when
@@ -79,11 +80,16 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     np.save(tmp_path / "s40.npy", seq512.frames)
     np.save(tmp_path / "s2.npy", seq512.frames[:2])
     p = EstimatorParams()
+    g = [_grad(f, p) for f in seq512.frames]
+    lay, _ = prepare(g[0].shape, p)
     with threadpool_limits(1):
         main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "w"), "--quiet"])  # warm-up
-        # each run length timed 5 times, alternately; the extra frame's cost from the two minima (a difference
-        # of single runs went negative once, 2026-12-16: one slow 2-frame run)
-        t2s, t40s, c2s, c40s = [], [], [], []
+        _skimage_blocks(lay, g[0], g[1], 20)
+        # each run length and the skimage loop timed 5 times, alternately, so that both meet the same state of the
+        # machine; the extra frame's cost from the two minima (a difference of single runs went negative once,
+        # 2026-12-16: one slow 2-frame run), the skimage loop's from its fastest pass (one pass measured after ours
+        # ran 48-73 ms per frame on this machine within the hour)
+        t2s, t40s, c2s, c40s, sks, skcs = [], [], [], [], [], []
         for _ in range(5):
             t0, c0 = time.perf_counter(), time.process_time()
             assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
@@ -94,12 +100,12 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
                          "--quiet"]) == 0
             t40s.append(time.perf_counter() - t0)
             c40s.append(time.process_time() - c0)
-        g = [_grad(f, p) for f in seq512.frames]
-        lay, _ = prepare(g[0].shape, p)
-        t0, c0 = time.perf_counter(), time.process_time()
-        for k in range(1, 40):
-            _skimage_blocks(lay, g[k - 1], g[k], 20)
-        sk, skc = (time.perf_counter() - t0) / 39, (time.process_time() - c0) / 39
+            t0, c0 = time.perf_counter(), time.process_time()
+            for k in range(1, 40):
+                _skimage_blocks(lay, g[k - 1], g[k], 20)
+            sks.append((time.perf_counter() - t0) / 39)
+            skcs.append((time.process_time() - c0) / 39)
+    sk, skc = min(sks), min(skcs)
     ours, ours_cpu = (min(t40s) - min(t2s)) / 38, (min(c40s) - min(c2s)) / 38
     runs = [t / 38 for t in t40s]  # the 40-frame runs per frame, for the spread
     rows = (tmp_path / "o40" / "drift.csv").read_text().splitlines()[1:]
@@ -107,7 +113,8 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     err = np.abs(est - seq512.drift_px).max()
     print(f"\nCLI per extra 512 x 512 frame: {1e3 * ours:.1f} ms (40-frame runs per frame "
           f"{[round(1e3 * x, 1) for x in runs]} ms, 2-frame runs {[round(1e3 * x) for x in t2s]} ms); "
-          f"per-block skimage loop (upsample 20) over the same pairs: {1e3 * sk:.1f} ms per frame; "
+          f"per-block skimage loop (upsample 20) over the same pairs: {1e3 * sk:.1f} ms per frame (passes "
+          f"{[round(1e3 * x, 1) for x in sks]} ms); "
           f"ratio {sk / ours:.2f}x; CPU time per frame: ours {1e3 * ours_cpu:.1f} ms, skimage loop {1e3 * skc:.1f} ms, "
           f"ratio {skc / ours_cpu:.2f}x; cumulative error max {err:.3f} px")
     assert err < 0.1
