@@ -76,7 +76,7 @@ def test_non_finite_frame_refused_by_name_and_huge_finite_frame_measured():
         estimate_sequence(frames, where="scan.npy")
     # squares that overflow give an inf RMS for a finite frame: the frame itself is then checked, and passes
     big = rng.normal(size=(32, 32)) * 1e200
-    g, rms = _gradient(big, EstimatorParams())
+    _, rms = _gradient(big, EstimatorParams())
     assert not np.isfinite(rms)
     from nanoctl.drift.estimate import _check_finite
 
