@@ -22,7 +22,7 @@ from scipy.ndimage import fourier_shift
 
 from nanoctl.cli.main import main
 from nanoctl.drift.estimate import estimate_pair
-from nanoctl.drift.io import read_file
+from nanoctl.drift.io import load_stack, read_file
 from nanoctl.errors import InputError
 
 PRESENT = {  # format: (file under ../shared/data/afm, channel that must exist, a textured frame)
@@ -166,7 +166,7 @@ _JPK_SLOTS = (  # (slot, calibration, parent, description, unit) of a JPK height
     ("calibrated", "RelativeCalibration", "nominal", "Calibrated height", "m"))
 
 
-def write_jpk(path, channels, *, fast_m, slow_m):
+def write_jpk(path, channels, *, fast_m, slow_m, start=None):
     """JPK TIFF (big-endian): a thumbnail page with the scan grid, then one int32 page per channel.
 
     ``channels`` maps AFMReader's channel names (``height_trace``, ``height_retrace``, ...) to images
@@ -185,11 +185,14 @@ def write_jpk(path, channels, *, fast_m, slow_m):
     with these TIFF types, and 10 int32 channel pages (5 channels, retrace then trace) whose height pages have
     these four slots (raw, volts, nominal, calibrated; default calibrated) with these tag numbers and types;
     rewriting its height and measuredHeight pages with this writer, AFMReader gives the same channel names,
-    the same 1.2770 nm/px and the same images within 2e-10 of their range.
+    the same 1.2770 nm/px and the same images within 2e-10 of their range. ``start`` (a string such as the real
+    file's ``2017-01-16 16:00:32.334 GMT``) is written as the StartDate tag 32771 of page 0, where the real file has it.
     """
     rows, cols = next(iter(channels.values())).shape
     grid = [(32834, 12, 1, fast_m, True), (32835, 12, 1, slow_m, True), (32838, 9, 1, cols, True),
             (32839, 9, 1, rows, True), (32848, 2, 0, "thumbnail", True)]
+    if start is not None:
+        grid.append((32771, 2, 0, start, True))
     with tifffile.TiffWriter(path, byteorder=">") as tw:
         tw.write(np.zeros((64, 64), np.uint8), photometric="minisblack", metadata=None, software=False,
                  extratags=grid)
@@ -323,6 +326,27 @@ def test_ibw_jpk_zero_drift_and_known_shift_through_cli(kind, shifted_pair, tmp_
     rc = main(["drift", "estimate", str(pa), str(pb), "--channel", "NOPE", "--out", str(tmp_path / "n")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "NOPE" in err[0]
+
+
+def test_jpk_frame_times_from_start_date(shifted_pair, tmp_path):
+    # a folder of single-frame .jpk files: each frame's time is its StartDate tag (AFMReader reads none), written
+    # here 12.5 s and 40.25 s after the first (milliseconds in the string, as in the real sdist file)
+    a, b = shifted_pair
+    paths = []
+    for k, (img, start) in enumerate([(a, "2017-01-16 16:00:32.334 GMT"), (b, "2017-01-16 16:00:44.834 GMT"),
+                                      (a, "2017-01-16 16:01:12.584 GMT")]):
+        paths.append(tmp_path / f"f{k}.jpk")
+        write_jpk(paths[-1], {"height_trace": img, "height_retrace": img}, fast_m=img.shape[1] * PX_YX[1],
+                  slow_m=img.shape[0] * PX_YX[0], start=start)
+    st = load_stack(paths)
+    np.testing.assert_allclose(st.t, [0.0, 12.5, 40.25], atol=1e-6)
+    assert "f1.jpk: frame time from the StartDate tag" in st.notes
+    assert main(["drift", "estimate", *map(str, paths), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    times = [float(r.split(",")[1]) for r in (tmp_path / "o" / "drift.csv").read_text().splitlines()[1:]]
+    assert times == pytest.approx([0.0, 12.5, 40.25], abs=1e-3)
+    write_jpk(tmp_path / "none.jpk", {"height_trace": a, "height_retrace": a}, fast_m=a.shape[1] * PX_YX[1],
+              slow_m=a.shape[0] * PX_YX[0])
+    assert read_file(tmp_path / "none.jpk")[2] is None  # no StartDate: no time
 
 
 def _sdist_resources():

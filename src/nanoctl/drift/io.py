@@ -17,7 +17,7 @@ Formats (by file name ending):
   is the fast axis, for ``.ibw``; the fast axis only for ``.jpk``), so the ``(y, x)`` pixel size is read from
   the metadata itself: the wave note's ``SlowScanSize`` and ``FastScanSize`` over the rows and columns of the
   image (``.ibw``), the first page's Grid-vLength/Grid-jLength and Grid-uLength/Grid-iLength tags (``.jpk``).
-  No frame time.
+  A ``.jpk`` frame's time is its StartDate tag (0x8003, Gwyddion's ``jpk.h``); ``.ibw``: no frame time.
 - ``.tif``/``.tiff`` (single or multi-page): ``tifffile.imread``; ``.npy``: a stack ``(frames, rows, columns)``
   or one frame. No metadata and one channel: ``--channel`` is refused.
 
@@ -254,8 +254,14 @@ def _parse(path: Path, kind: str, channel: str | None) -> tuple:
         load = getattr(mod, f"load_{kind}")
         img, nm_px = load(path) if kind in ("stp", "top") else load(path, channel=ch)
         arr = np.asarray(img)
-        px = (_ibw_pixel(path, arr.shape) if kind == "ibw" else _jpk_pixel(path, arr.shape) if kind == "jpk"
-              else None)
+        px = None
+        if kind == "ibw":
+            px = _ibw_pixel(path, arr.shape)
+        elif kind == "jpk":
+            px, t0 = _jpk_meta(path, arr.shape)
+            if t0 is not None:
+                t = np.array([t0])
+                notes.append("frame time from the StartDate tag")
         if px is not None:
             notes.append("pixel size from the wave note's SlowScanSize and FastScanSize" if kind == "ibw" else
                          "pixel size from the Grid-u/v/i/jLength tags")
@@ -310,19 +316,31 @@ def _ibw_pixel(path: Path, shape: tuple[int, int]) -> tuple[float, float] | None
     return (slow / shape[0], fast / shape[1]) if slow > 0 and fast > 0 else None
 
 
-def _jpk_pixel(path: Path, shape: tuple[int, int]) -> tuple[float, float] | None:
-    """``(Grid-vLength / Grid-jLength, Grid-uLength / Grid-iLength)`` [m] of the first page, where they fit the image.
+def _jpk_meta(path: Path, shape: tuple[int, int]) -> tuple[tuple[float, float] | None, float | None]:
+    """``(Grid-vLength / Grid-jLength, Grid-uLength / Grid-iLength)`` [m] of the first page, where they fit the image,
+    and the scan's start time [s since the epoch] from its StartDate tag (or None).
 
-    AFMReader 0.0.7 returns the fast-axis (u / i) scale only.
+    AFMReader 0.0.7 returns the fast-axis (u / i) scale only, and no time. StartDate is JPK's TIFF tag 0x8003
+    (32771; Gwyddion's ``jpk.h`` names it), written as ``2017-01-16 16:00:32.334 GMT``.
     """
     import tifffile
 
     with tifffile.TiffFile(path) as tif:
         tags = tif.pages[0].tags
         u, v, i, j = (tags[c].value for c in (32834, 32835, 32838, 32839))
+        start = tags[32771].value if 32771 in tags else None
+    t0 = None
+    if isinstance(start, str):
+        stamp = start.strip().removesuffix("GMT").removesuffix("UTC").strip()
+        for fmt in ("%Y-%m-%d %H:%M:%S.%f", "%Y-%m-%d %H:%M:%S"):
+            try:
+                t0 = _dt.datetime.strptime(stamp, fmt).replace(tzinfo=_dt.timezone.utc).timestamp()
+                break
+            except ValueError:
+                continue
     if (int(j), int(i)) != tuple(shape) or not (u > 0 and v > 0):
-        return None
-    return (float(v) / int(j), float(u) / int(i))
+        return None, t0
+    return (float(v) / int(j), float(u) / int(i)), t0
 
 
 def _child(conn, path: Path, kind: str, channel: str | None) -> None:  # pragma: no cover - runs in the child
