@@ -4,9 +4,9 @@
 
 - one 512 x 512 frame pair with 64 blocks of 64 x 64 px (extended 128 x 128): our pipeline for one pair
   against a loop of ``skimage.registration.phase_cross_correlation`` over the same 64 blocks;
-- the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (the fastest of five 40-frame runs minus the
-  fastest of five 2-frame runs, one process, one thread), beside the per-block skimage loop (upsample 20) over
-  the consecutive pairs of the same run (its fastest of five passes, each timed between our runs); the ratio is
+- the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (the fastest of seven 40-frame runs minus the
+  fastest of seven 2-frame runs, one process, one thread), beside the per-block skimage loop (upsample 20) over
+  the consecutive pairs of the same run (its fastest of seven passes, each timed between our runs); the ratio is
   printed;
 - 1000 frames of 256 x 256 (a real HS-AFM frame moved by exact shifts) streamed from a generator: the
   peak memory traced stays far below the 524 MB the frames would take;
@@ -85,12 +85,12 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
     with threadpool_limits(1):
         main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "w"), "--quiet"])  # warm-up
         _skimage_blocks(lay, g[0], g[1], 20)
-        # each run length and the skimage loop timed 5 times, alternately, so that both meet the same state of the
+        # each run length and the skimage loop timed 7 times, alternately, so that both meet the same state of the
         # machine; the extra frame's cost from the two minima (a difference of single runs went negative once,
         # 2026-12-16: one slow 2-frame run), the skimage loop's from its fastest pass (one pass measured after ours
         # ran 48-73 ms per frame on this machine within the hour)
         t2s, t40s, c2s, c40s, sks, skcs = [], [], [], [], [], []
-        for _ in range(5):
+        for _ in range(7):
             t0, c0 = time.perf_counter(), time.process_time()
             assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
             t2s.append(time.perf_counter() - t0)
