@@ -6,7 +6,8 @@ from scipy.ndimage import fourier_shift
 
 from nanoctl._jit import pure
 from nanoctl.drift import _masked
-from nanoctl.drift.estimate import EstimatorParams, _thinned, min_inliers, prepare
+from nanoctl.drift.estimate import EstimatorParams, _fused, _thinned, min_inliers, prepare
+from nanoctl.errors import InputError
 
 
 def _full_spectrum_moments(g, f, d):
@@ -94,3 +95,68 @@ def test_thinned_set_filled_to_the_inlier_rule():
     few = np.zeros(64, dtype=bool)
     few[:31] = True
     np.testing.assert_array_equal(_thinned(few, lay, need), few)
+
+
+def _vertical_pair(rng, truth, offsets):
+    # heights of a band-limited texture and their exact Fourier shift, as vertical gradients h(y) - h(y - 1); with
+    # ``offsets`` each frame gets its own z offset per scan line (row), as an AFM's line-to-line jumps
+    h = _texture(rng).astype(np.float64)
+    h2 = np.fft.ifft2(fourier_shift(np.fft.fft2(h), truth)).real
+    if offsets:
+        h = h + 0.5 * rng.standard_normal((h.shape[0], 1))
+        h2 = h2 + 0.5 * rng.standard_normal((h.shape[0], 1))
+
+    def vg(x):
+        g = np.zeros_like(x)
+        g[1:] = x[1:] - x[:-1]
+        return g.astype(np.float32)
+    return vg(h), vg(h2)
+
+
+def test_refine_rows_blind_to_scan_line_offsets():
+    truth = (0.3, -0.7)
+    start = (truth[0] + 0.2, truth[1] - 0.15)
+    clean = _vertical_pair(np.random.default_rng(1), truth, offsets=False)
+    lined = _vertical_pair(np.random.default_rng(1), truth, offsets=True)  # the same texture, with line offsets
+    r0 = _masked.refine_rows(*clean, start, window=16)
+    r1 = _masked.refine_rows(*lined, start, window=16)
+    # recovered from 0.2 px off (the energy term frozen at the start: measured 1.1e-4 px), and the offsets, half
+    # the texture's RMS, change it by float32 rounding only (measured 1e-9 px)
+    np.testing.assert_allclose(r0, truth, atol=1e-3)
+    np.testing.assert_allclose(r1, r0, atol=1e-6)
+    # the plain masked refinement on the same images is pulled by them (measured -0.22 px in y)
+    assert abs(_masked.refine_masked(*lined, start, window=16)[0] - truth[0]) > 0.05
+
+
+def test_refine_rows_same_image_twice_gives_exactly_zero():
+    # (the moved reference is the float32 round trip irfft2(rfft2(prev)): measured 9e-9 px)
+    va, _ = _vertical_pair(np.random.default_rng(2), (0.0, 0.0), offsets=True)
+    np.testing.assert_allclose(_masked.refine_rows(va, va, (0.0, 0.0), window=16), (0.0, 0.0), atol=1e-7)
+    # with a ramp of row offsets added to one copy: absorbed but for float32 rounding of values up to 285 (3e-7 px)
+    ramp = va + np.float32(3.0) * np.arange(va.shape[0], dtype=np.float32)[:, None]
+    np.testing.assert_allclose(_masked.refine_rows(va, ramp, (0.0, 0.0), window=16), (0.0, 0.0), atol=1e-5)
+
+
+def test_match_weights_writes_the_weights_themselves():
+    rng = np.random.default_rng(3)
+    A = _texture(rng)
+    B = (A + 0.5 * _texture(rng)).astype(np.float32)
+    W2, W3 = np.empty((2,) + A.shape, np.float32), np.empty((3,) + A.shape, np.float32)
+    total = _masked.match_weights(A, B, 16, 3, W2)
+    assert _masked.match_weights(A, B, 16, 3, W3) == total
+    np.testing.assert_array_equal(W3[:2], W2)  # the third plane changes nothing else
+    np.testing.assert_allclose(W3[2] * B, W2[0], rtol=1e-6, atol=1e-7)  # W[0] = w cur
+    np.testing.assert_allclose(W3[2].sum(dtype=np.float64), total, rtol=1e-5)
+    assert W3[2, :3].max() == 0 and W3[2].min() >= 0 and W3[2].max() <= 1
+
+
+def test_fused_combines_y_by_variance_keeps_x():
+    # y: variances 0.01^2 and 0.02^2 -> weights 4 : 1, (4 * 0.10 + 1 * 0.20) / 5 = 0.12; x from the first
+    ih = np.linalg.inv(np.diag([0.01 ** 2, 0.001 ** 2]))
+    iv = np.linalg.inv(np.diag([0.02 ** 2, 0.0001 ** 2]))  # however precise its x, it is not used
+    np.testing.assert_allclose(_fused((0.10, -0.5), ih, (0.20, -0.9), iv), (0.12, -0.5), rtol=1e-12)
+
+
+def test_vertical_below_is_validated():
+    with pytest.raises(InputError, match="vertical_below must be in"):
+        EstimatorParams(vertical_below=1.5)

@@ -148,14 +148,10 @@ def manipulated_sequence(img, *, n=12, seed=0, keep=0.3, cell=32, noise=0.03):
 
 
 _HEAVY = ([(n, s) for s in (0, 1, 2) for n in ("asd_dna", "asd_lattice", "sxm_si7x7", "spm_polymer")]
-          + [("spm_polymer", s) for s in (3, 4, 5)] + [("sxm_si7x7", 5)])
-_Y_PRECISION = ("0.116 px at worst: single pairs 0.05-0.14 px off in y, which the horizontal gradient of Eq. (2) "
-                "carries only through this STM image's noisy texture (docs/drift.md, 'Precision of the pairs')")
+          + [(n, s) for s in (3, 4, 5) for n in ("sxm_si7x7", "spm_polymer")])
 
 
-@pytest.mark.parametrize("name, seed", [
-    pytest.param(n, s, marks=pytest.mark.xfail(strict=True, reason=_Y_PRECISION)) if (n, s) == ("sxm_si7x7", 2)
-    else (n, s) for n, s in _HEAVY], ids=[f"{n}-seed{s}" for n, s in _HEAVY])
+@pytest.mark.parametrize("name, seed", _HEAVY, ids=[f"{n}-seed{s}" for n, s in _HEAVY])
 def test_heavy_manipulation_30_percent_unchanged(name, seed, afm_dir):
     # the issue's goal: a number for every frame, within 0.1 px. Measured 2026-12-16 (docs/drift.md, "Precision of
     # the pairs"), mean / max px, before -> after the masked refinement's gain fit and restart: HS-AFM DNA and
@@ -163,8 +159,11 @@ def test_heavy_manipulation_30_percent_unchanged(name, seed, afm_dir):
     # 0.067, 0.034 / 0.065, 0.027 / 0.060, 0.026 / 0.101, 0.036 / 0.075, 0.033 / 0.077 -> 0.027 / 0.053, 0.013 /
     # 0.027, 0.025 / 0.073, 0.028 / 0.079, 0.033 / 0.063, 0.021 / 0.041 (skimage each against frame 0: 0.044 /
     # 0.076 at seed 0); Si(7x7) 0.034 / 0.060, 0.038 / 0.064, 0.080 / 0.128, 0.055 / 0.111, 0.076 / 0.125, 0.053 /
-    # 0.118 -> 0.031 / 0.062, 0.033 / 0.070, 0.079 / 0.116, 0.062 / 0.142, 0.079 / 0.100, 0.033 / 0.058 (seeds 2
-    # and 3 still miss the goal, seed 4 meets it with no margin: none of the three is run)
+    # 0.118 -> 0.031 / 0.062, 0.033 / 0.070, 0.079 / 0.116, 0.062 / 0.142, 0.079 / 0.100, 0.033 / 0.058. Then with
+    # the weak pairs' y refined on the vertical gradient too (row-offset-blind): Si(7x7) 0.026 / 0.038, 0.020 /
+    # 0.029, 0.068 / 0.091, 0.045 / 0.074, 0.054 / 0.072, 0.022 / 0.035 (seeds 2-4 now within the goal, 3 and 4
+    # with 0.016 px or more to spare, so all are run); Bruker 0.027 / 0.053, 0.012 / 0.025, 0.0093 / 0.018,
+    # 0.027 / 0.079, 0.029 / 0.060, 0.020 / 0.040 (its worst frames are off in x, which stays Eq. (2)'s)
     rel, k = IMAGES[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

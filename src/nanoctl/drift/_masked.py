@@ -47,6 +47,8 @@ References
 ----------
 .. [1] B. D. Lucas and T. Kanade, "An iterative image registration technique with an application to
    stereo vision", Proc. 7th IJCAI, 674-679 (1981).
+.. [2] G. A. F. Seber and C. J. Wild, "Nonlinear Regression", Wiley (1989), Sec. 2.1 (the asymptotic
+   covariance ``s^2 (F^T F)^-1`` of a least-squares estimate).
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 
-__all__ = ["cross_moments", "match_weights", "ramp_product", "refine_masked"]
+__all__ = ["cross_moments", "match_weights", "ramp_product", "refine_masked", "refine_rows"]
 
 
 @kernel(numpy_errors=True)
@@ -67,9 +69,11 @@ def match_weights(A, cur, T, border, W):
     ``rho = 2 sum(A B) / (sum(A^2) + sum(B^2))`` over the ``T x T`` window about each pixel (rows and columns
     ``i - T // 2 .. i - T // 2 + T - 1``, clipped to the image; running sums), ``w = clip(rho, 0, 1)^2``, zero
     within ``border`` px of an edge and tapered linearly to full over the next ``T`` px (so that ``w`` has no
-    step). Writes ``W[0] = w cur`` and ``W[1] = w A``; returns the sum of ``w``.
+    step). Writes ``W[0] = w cur`` and ``W[1] = w A``; returns the sum of ``w``. With a third plane (``W`` of
+    shape ``(3, R, C)``) it writes ``W[2] = w`` too (:func:`refine_rows`).
     """
     R, C = A.shape
+    keep = W.shape[0] > 2
     h = T // 2
     cab = np.zeros(C)  # column sums of A B and of A^2 + B^2 over the window's rows
     cden = np.zeros(C)
@@ -131,6 +135,11 @@ def match_weights(A, cur, T, border, W):
             wby[x] = np.float32(q * b[x])
             way[x] = np.float32(q * a[x])
             tw[x] += q
+        if keep:  # its own loop: the one above stays free of the branch
+            wy = W[2, y]
+            for x in range(C):
+                r = min(max(rho[x], 0.0), 1.0)
+                wy[x] = np.float32(r * r * t * taper[x])
     total = 0.0
     for x in range(C):
         total += tw[x]
@@ -240,8 +249,8 @@ _FIXED: dict[tuple[int, int], tuple[NDArray[np.float64], NDArray[np.float64], ND
 
 
 def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tuple[float, float], *,
-                  window: int, cache: dict | None = None, max_steps: int = 8, workers: int = 1
-                  ) -> tuple[float, float] | None:
+                  window: int, cache: dict | None = None, max_steps: int = 8, workers: int = 1,
+                  stats: dict | None = None, information_below: float = 0.0) -> tuple[float, float] | None:
     """The displacement ``shift`` [px] of ``cur`` against ``prev`` refined on the pixels that still match.
 
     Parameters
@@ -257,6 +266,13 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
         missing).
     max_steps : int
         Newton steps at most (each is one pass over the spectra; it stops at a step below 1e-3 px).
+    stats : dict, optional
+        Filled, when a displacement is returned, with ``"matched"``: the mean weight ``sum w / (R C)`` (about
+        the fraction of the area that only moved).
+    information_below : float
+        With ``stats``, where ``"matched"`` is below this, also ``"information"``: the 2 x 2 Fisher information
+        of the displacement [1/px^2] (:func:`_information`; one more pass over the image: the pairs above it
+        pay nothing).
 
     Returns
     -------
@@ -270,22 +286,141 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
     if "F" not in cache:
         cache["F"] = scipy.fft.rfft2(prev, workers=workers)
     F = cache["F"]
-    ky, kx, wts = _fixed(R, C)
+    _, _, wts = _fixed(R, C)
     B = np.ascontiguousarray(cur, dtype=np.float32)
-    border = min(int(np.ceil(max(abs(d0y), abs(d0x)))) + 2, min(R, C) // 2 - 1)
     # prev moved by the estimate, exactly (a bilinear interpolation smooths the texture: on the Si(7x7) lattice it
     # made pasted content look like the original and doubled the error)
-    ey0 = np.exp(-2j * np.pi * ky * d0y).astype(np.complex64)  # shift theorem, rows
-    ex0 = np.exp(-2j * np.pi * kx * d0x).astype(np.complex64)  # and columns
-    # (fresh buffers: the allocator hands back memory just freed, still in the cache; buffers kept between frames
-    # were colder and measured slower)
-    A = scipy.fft.irfft2(ramp_product(F, ey0, ex0, np.empty(F.shape, dtype=np.complex64)), s=(R, C),
-                         workers=workers, overwrite_x=True).astype(np.float32, copy=False)
+    A = _moved(F, d0y, d0x, R, C, workers)
     W = np.empty((2, R, C), dtype=np.float32)  # w B and w A
-    if not match_weights(A, B, int(window), border, W) > 0.0:
+    total = match_weights(A, B, int(window), _border(d0y, d0x, R, C), W)
+    if not total > 0.0:
         return None
     # c(d) = sum w B prev(. - d) from the spectrum of w B, and its twin with A for B, whose gradient at d0 gives dE/dd
     G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
+    r = _maximise(G, F, d0y, d0x, C, wts, max_steps)
+    if r is None:
+        return None
+    dy, dx, H, c, E = r
+    if not (abs(dy - d0y) <= 1.0 and abs(dx - d0x) <= 1.0):
+        return None  # it left the block estimate's pixel: not trusted
+    if stats is not None:
+        stats["matched"] = total / (R * C)
+        if stats["matched"] < information_below:
+            stats["information"] = _information(H, float(np.dot(W[0].ravel(), B.ravel())), c, E, R * C)
+    return float(dy), float(dx)
+
+
+def refine_rows(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tuple[float, float], *,
+                window: int, scale: float = 1.0, cache: dict | None = None, max_steps: int = 8, workers: int = 1,
+                stats: dict | None = None) -> tuple[float, float] | None:
+    """:func:`refine_masked` blind to any offset that is constant along each row (beyond the paper).
+
+    For the vertical gradient images (``h(y) - h(y - 1)``), which hold the scan lines' z offsets that Eq. (2),
+    paper 2 cancels: each row ``r`` gets its own free offset ``delta_r`` in the weighted squared difference,
+
+        J(d, s, delta) = sum_x w(x) (B(x) - s P_d(x) - delta_r(x))^2,     P_d = prev(. - d),
+
+    and ``delta`` is eliminated (beyond the paper): ``delta_r`` is the weighted row mean, so ``J`` is that of
+    ``B~ = B - mu_r(B)`` and ``P~ = P_d - mu_r(P_d)``, ``mu_r(f) = sum_(x in r) w f / W_r``, ``W_r = sum_(x in
+    r) w``. A pattern constant along the rows stays so under any shift ``(dy, dx)`` (exact Fourier shift), so
+    the reference's own line offsets, the current frame's and any row-mean removal drop out exactly. Then, as
+    in :func:`refine_masked` with its gain ``s`` free, the displacement maximises ``c~(d)^2 / E~(d)`` with
+
+        c~(d) = sum_x w B~ P_d              (the centring of P drops out: sum_(x in r) w B~ = 0),
+        E~(d) = sum_x w P_d^2 - sum_r (sum_(x in r) w P_d)^2 / W_r,
+
+    ``c~`` from the spectrum of ``w B~`` (:func:`cross_moments`), ``E~`` to first order about the start ``d0``:
+    ``E~(d0) = sum w A~^2`` and ``dE~/dd = 2 sum w A~ dP_d/dd`` (``A = P_d0``, ``A~ = A - mu_r(A)``; the row
+    sums' own derivatives enter as ``2 sum_r S_r S_r' / W_r = 2 sum w mu_r(A) dP/dd``), i.e. twice the
+    derivative of the correlation of ``w A~`` with ``prev``, from its spectrum the same way (no extra
+    transform). With ``B = A`` (the same image twice) the gradient is then exactly 0 at ``d0``.
+
+    The weights are those of :func:`refine_masked` (step 1), on ``A`` and ``B`` with each row's plain mean
+    removed (that removes any row offset exactly too; the rows' content means it also removes only perturb the
+    weights), ``A`` multiplied by ``scale`` first.
+
+    Parameters
+    ----------
+    prev, cur : ndarray of float32, shape (R, C)
+        Vertical gradient images (Sec. III.A, paper 2), any per-row offsets in either.
+    shift : (float, float)  [px]
+        The start ``(dy, dx)``.
+    window : int  [px]
+        Side ``T`` of the local-correlation window of the weights.
+    scale : float
+        ``prev``'s scale over ``cur``'s (the ratio of their RMS before a unit-RMS scaling): content that only
+        moved then has the same amplitude in both, which the local correlation compares. Where 70 % of a frame
+        was rewritten with pasted pieces, the steps at their borders made a manipulated frame's gradient RMS 3.5-4.4
+        times that of the unmanipulated frame 0 (Si(7x7), docs/drift.md).
+    cache, max_steps, workers
+        As in :func:`refine_masked`.
+    stats : dict, optional
+        Filled, when a displacement is returned, with ``"information"`` (:func:`_information`).
+
+    Returns
+    -------
+    (dy, dx) : (float, float)  [px] or None
+        As :func:`refine_masked`.
+    """
+    R, C = prev.shape
+    d0y, d0x = float(shift[0]), float(shift[1])
+    cache = {} if cache is None else cache
+    if "F" not in cache:
+        cache["F"] = scipy.fft.rfft2(prev, workers=workers)
+    F = cache["F"]
+    _, _, wts = _fixed(R, C)
+    A = _moved(F, d0y, d0x, R, C, workers).astype(np.float64)
+    B = np.asarray(cur, dtype=np.float64)
+    Ac = ((A - A.mean(axis=1, keepdims=True)) * scale).astype(np.float32)
+    Bc = (B - B.mean(axis=1, keepdims=True)).astype(np.float32)
+    W3 = np.empty((3, R, C), dtype=np.float32)
+    if not match_weights(Ac, Bc, int(window), _border(d0y, d0x, R, C), W3) > 0.0:
+        return None
+    w = W3[2].astype(np.float64)
+    Wr = w.sum(axis=1, keepdims=True)  # W_r
+    inv = np.divide(1.0, Wr, out=np.zeros_like(Wr), where=Wr > 0)  # rows without weight: nothing to fit
+    Bt = B - (w * B).sum(axis=1, keepdims=True) * inv  # B~ = B - mu_r(B)
+    At = A - (w * A).sum(axis=1, keepdims=True) * inv  # A~ = A - mu_r(A)
+    W = np.empty((2, R, C), dtype=np.float32)
+    np.multiply(w, Bt, out=W[0], casting="same_kind")  # w B~: c~(d)
+    np.multiply(w, At, out=W[1], casting="same_kind")  # w A~: E~(d0) and its gradient
+    G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
+    r = _maximise(G, F, d0y, d0x, C, wts, max_steps)
+    if r is None:
+        return None
+    dy, dx, H, c, E = r
+    if not (abs(dy - d0y) <= 1.0 and abs(dx - d0x) <= 1.0):
+        return None
+    if stats is not None:
+        stats["information"] = _information(H, float(np.sum(w * Bt * Bt)), c, E, R * C)
+    return float(dy), float(dx)
+
+
+def _border(d0y: float, d0x: float, R: int, C: int) -> int:
+    """Rows and columns [px] at each edge without weight: where the periodic shift by ``d0`` wraps content."""
+    return min(int(np.ceil(max(abs(d0y), abs(d0x)))) + 2, min(R, C) // 2 - 1)
+
+
+def _moved(F: NDArray[np.complex64], dy: float, dx: float, R: int, C: int, workers: int) -> NDArray[np.float32]:
+    """The image of half spectrum ``F`` moved by ``(dy, dx)`` [px], exactly (shift theorem)."""
+    ky, kx, _ = _fixed(R, C)
+    ey0 = np.exp(-2j * np.pi * ky * dy).astype(np.complex64)  # shift theorem, rows
+    ex0 = np.exp(-2j * np.pi * kx * dx).astype(np.complex64)  # and columns
+    # (fresh buffers: the allocator hands back memory just freed, still in the cache; buffers kept between frames
+    # were colder and measured slower)
+    return scipy.fft.irfft2(ramp_product(F, ey0, ex0, np.empty(F.shape, dtype=np.complex64)), s=(R, C),
+                            workers=workers, overwrite_x=True).astype(np.float32, copy=False)
+
+
+def _maximise(G: NDArray[np.complex64], F: NDArray[np.complex64], d0y: float, d0x: float, C: int,
+              wts: NDArray[np.float64], max_steps: int):
+    """Newton steps to the maximum of ``c(d)^2 / E(d)`` from ``d0`` (module docstring, step 2).
+
+    ``G[0]`` is the spectrum of the weighted current image (``c(d)``), ``G[1]`` that of the weighted moved
+    reference (``E(d0)`` and ``dE/dd / 2`` at ``d0``: its correlation with ``prev`` and that one's gradient).
+    Returns ``(dy, dx, H, c, E)`` at the last step (``H`` the 2 x 2 curvature of ``c^2 / (2 E)`` there, over
+    ``c / E``), or None where the curvature is not that of a maximum.
+    """
     M = cross_moments(G, F, d0y, d0x, C, wts, np.empty((2, 6)))
     # dE/dd at d0 = 2 sum w A d(prev(. - d))/dd = 2 dc_A/dd: with B = A (the same image twice) the gradient of J
     # is then exactly 0 at d0; E's curvature (measured) changes nothing, so E is taken to first order about d0
@@ -293,6 +428,8 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
     dy, dx = d0y, d0x
     m = M[0]
     GB = G[:1]
+    E = E0
+    h00 = h01 = h11 = 0.0
     for it in range(int(max_steps)):
         if it > 0:
             m = cross_moments(GB, F, dy, dx, C, wts, np.empty((1, 6)))[0]
@@ -315,6 +452,16 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
         dy, dx = dy + sy, dx + sx
         if big < 1e-3:
             break
-    if not (abs(dy - d0y) <= 1.0 and abs(dx - d0x) <= 1.0):
-        return None  # it left the block estimate's pixel: not trusted
-    return float(dy), float(dx)
+    return dy, dx, np.array([[h00, h01], [h01, h11]]), float(m[0]), float(E)
+
+
+def _information(H: NDArray[np.float64], bb: float, c: float, E: float, N: int) -> NDArray[np.float64]:
+    """The Fisher information [1/px^2] of the displacement (beyond the paper).
+
+    The residual ``J_min(d) = sum w B^2 - c^2 / E`` has the curvature ``-2 s H`` (``H`` of :func:`_maximise`,
+    the gain ``s = c / E``); the weighted least-squares covariance ``s2 (sum w g g^T)^-1`` [2]_ is then
+    ``s2 (-s H)^-1``, with ``s2`` the residual variance per pixel ``J_min / N`` (``bb = sum w B^2``), floored
+    at 1e-4 of the matched energy (float32 spectra: a clean pair's residual is rounding). Returns its inverse.
+    """
+    j_min = max(bb - c * c / E, 1e-4 * bb, 1e-30)
+    return -(c / E) * H / (j_min / N)  # [2], Sec. 2.1

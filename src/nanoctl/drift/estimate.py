@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from nanoctl.drift._candidates import verify_by_match
 from nanoctl.drift._graph import solve_graph
-from nanoctl.drift._masked import refine_masked
+from nanoctl.drift._masked import refine_masked, refine_rows
 from nanoctl.drift.gradient import GRADIENTS, gradient_image, unit_gradient
 from nanoctl.drift.phase_correlation import (BlockLayout, auto_block_sizes, block_layout, block_motion,
                                              refine_blocks, residual_shift, whole_image_shift)
@@ -91,6 +91,14 @@ class EstimatorParams:
         periodic texture (the Si(7x7) lattice) a wrong peak one period or a few pixels away can win in every
         block, and where 70 % of the area changed no single block may see the 30 % that did not
         (docs/drift.md, "Lattice aliases").
+    vertical_below : float
+        With ``masked_refine`` and the horizontal gradient, a pair whose refinement matched less than this
+        fraction of the area (its mean match weight) is refined on the vertical gradient images too, blind to
+        the scan lines' offsets (:func:`~nanoctl.drift._masked.refine_rows`), and the two are combined
+        (:func:`_masked`; beyond the paper; 0: never). The horizontal gradient of Eq. (2), paper 2 carries the y
+        displacement only through the texture: on the Si(7x7) STM image with 70 % of the area rewritten that
+        left up to 0.14 px in y (docs/drift.md, "Precision of the pairs"). Heavy manipulation with 30 %
+        unchanged matches 0.01-0.19 of the area, the benchmark's simulated frames 0.51-0.73 (which never pay).
     refine_max_pixels : int
         The refinement uses at most this many pixels: the central rows of a larger frame (its cost, three
         whole-image FFTs, grows with the area; 2^17 = 256 x 512, half of a 512 x 512 frame; docs/drift.md).
@@ -144,6 +152,7 @@ class EstimatorParams:
     masked_refine: bool = True
     match_window: int | None = None
     verify_match: bool = True
+    vertical_below: float = 0.35
     refine_max_pixels: int = 2**17
     rejection: str = "robust"
     epsilon_px: float = 3.0  # Deviation: the paper gives no value of epsilon; 3 px is ours
@@ -179,6 +188,8 @@ class EstimatorParams:
             raise InputError("epsilon_px and mad_k must be > 0 px and mad_floor_px >= 0 px.")
         if not (0.0 < self.reanchor_overlap <= 1.0) or not (0.0 <= self.reanchor_fraction <= 1.0):
             raise InputError("reanchor_overlap must be in (0, 1] and reanchor_fraction in [0, 1].")
+        if not 0.0 <= self.vertical_below <= 1.0:
+            raise InputError(f"vertical_below must be in [0, 1], got {self.vertical_below}.")
         if self.refine_max_pixels < 1:
             raise InputError(f"refine_max_pixels must be >= 1, got {self.refine_max_pixels}.")
         if self.match_window is not None and self.match_window < 4:
@@ -288,6 +299,18 @@ def _gradient(h: NDArray[np.float64], p: EstimatorParams) -> tuple[NDArray[np.fl
     return (g / s if s > 0 else g).astype(np.float32), s
 
 
+def _uses_vertical(p: EstimatorParams) -> bool:
+    """Whether weak pairs are refined on the vertical gradient images too (``params.vertical_below``)."""
+    return p.vertical_below > 0 and p.gradient == "horizontal" and p.masked_refine and p.subpixel
+
+
+def _vertical(h: NDArray[np.float64], p: EstimatorParams) -> tuple[NDArray[np.float32], float]:
+    """The vertical gradient image of the heights ``h`` ("defined similarly", Sec. III.A, paper 2), low-passed as
+    the horizontal one, unit RMS, and its RMS before scaling (:func:`_gradient`): its scan lines' offsets stay in,
+    for the refinement to fit."""
+    return _gradient(h, dataclasses.replace(p, gradient="vertical"))
+
+
 def prepare(shape: tuple[int, int], params: EstimatorParams) -> tuple[BlockLayout, EstimatorParams]:
     """The block layout for gradient images of ``shape``, with automatic sizes resolved."""
     block, search = params.block, params.search
@@ -306,8 +329,8 @@ def min_inliers(n_blocks: int, params: EstimatorParams) -> int:
 
 
 def _pair_from_gradients(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout,
-                         p: EstimatorParams) -> PairResult:
-    return _pair_core(ga, gb, lay, p)[0]
+                         p: EstimatorParams, vert=None) -> PairResult:
+    return _pair_core(ga, gb, lay, p, vert=vert)[0]
 
 
 def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams,
@@ -315,8 +338,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
                cur_spectra: NDArray[np.complex64] | None = None, *, offset: tuple[int, int] | None = None,
                prev_offset: tuple[int, int] = (0, 0), fields: list | None = None,
                prev_fft: dict | None = None, cur_offset: tuple[int, int] = (0, 0),
-               expect: tuple[float, float] | None = None, starts: tuple[tuple[int, int], ...] = ()
-               ) -> tuple[PairResult, NDArray[np.complex64]]:
+               expect: tuple[float, float] | None = None, starts: tuple[tuple[int, int], ...] = (),
+               vert=None) -> tuple[PairResult, NDArray[np.complex64]]:
     """The pair result and the current frame's block spectra (the previous frame's of the next pair).
 
     ``offset`` (a prediction, e.g. from the drifts measured so far) replaces the coarse stage;
@@ -326,7 +349,9 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     ``cur_offset`` moves the current frame's windows and ``expect`` (a predicted displacement) limits each
     block's peak search to ``params.local_radius`` px around it (see
     :func:`~nanoctl.drift.phase_correlation.block_motion`). ``starts`` are further integer displacements [px]
-    (a prediction) that the match verification tries when the blocks find no common peak.
+    (a prediction) that the match verification tries when the blocks find no common peak. ``vert`` (a callable
+    giving the vertical gradient images of both frames) lets the masked refinement of weak pairs use them too
+    (:func:`_masked`).
     """
     coarse = (0, 0)
     if offset is not None:
@@ -359,7 +384,7 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
         # no common peak in enough blocks: the whole image decides between the coarse stage's shift, the caller's
         # prediction and the blocks' own votes (the best of them moved to the local maximum of the matched area)
         r = _verified_pair(ga, gb, lay, p, bf, usable, [coarse, *starts, *_modes(v[usable])], coarse, prev_fft,
-                           climb=True)
+                           climb=True, vert=vert)
         if r is not None:
             return r, bf.cur_spectra
     if n_used < need:
@@ -404,7 +429,7 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             # and the inliers' own votes (then its local maximum), and the pair is measured there
             fy, fx = int(np.floor(shift[0])), int(np.floor(shift[1]))
             cells = [(fy + u, fx + w) for u in (0, 1) for w in (0, 1)] + _modes(vi)
-            r = _verified_pair(ga, gb, lay, p, bf, usable, cells, coarse, prev_fft, climb=True)
+            r = _verified_pair(ga, gb, lay, p, bf, usable, cells, coarse, prev_fft, climb=True, vert=vert)
             if r is None:
                 r = PairResult(nan2, False, lay.n_blocks, 0, int(usable.sum()), n_blank, 0.0, coarse, bf.vectors,
                                np.zeros(lay.n_blocks, dtype=bool), lay.centres,
@@ -415,14 +440,14 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
             # mix unchanged and new content. It replaces the residual iteration below (whose job, removing the
             # static windows' pull, the whole-image exact shift does too) unless it declines
             # at most ``refine_max_pixels``: the central rows (whole scan lines) of larger frames
-            r = _masked(ga, gb, shift, lay, p, prev_fft)
+            r = _masked(ga, gb, shift, lay, p, prev_fft, vert)
             if r is not None:
                 start = shift
                 shift, iterations = np.array(r), 0
                 for _ in range(3):
                     if np.abs(shift - start).max() < 0.1:
                         break
-                    r = _masked(ga, gb, shift, lay, p, prev_fft)
+                    r = _masked(ga, gb, shift, lay, p, prev_fft, vert)
                     if r is None or np.abs(np.array(r) - start).max() > 1:
                         break
                     start, shift = shift, np.array(r)
@@ -451,15 +476,55 @@ def _window(lay: BlockLayout, p: EstimatorParams) -> int:
 
 
 def _masked(ga: NDArray[np.float32], gb: NDArray[np.float32], shift, lay: BlockLayout, p: EstimatorParams,
-            prev_fft: dict | None) -> tuple[float, float] | None:
+            prev_fft: dict | None, vert=None) -> tuple[float, float] | None:
     """:func:`~nanoctl.drift._masked.refine_masked` from ``shift`` on at most ``refine_max_pixels``: the central rows
-    (whole scan lines) of larger frames."""
+    (whole scan lines) of larger frames.
+
+    With ``vert`` (a callable giving the vertical gradient images of both frames and the ratio of their RMS
+    before scaling), where the refinement matched less than ``params.vertical_below`` of the area, the pair is
+    refined on those too, from the same start (:func:`~nanoctl.drift._masked.refine_rows`, blind to the scan
+    lines' offsets), and the two y displacements are combined by their variances; x stays that of Eq. (2)
+    (:func:`_fused`).
+    """
     R, C = ga.shape
     rows = min(R, max(8, p.refine_max_pixels // C))
     r0 = (R - rows) // 2
     cache = prev_fft.setdefault("masked", {}) if prev_fft is not None else {}
-    return refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], (float(shift[0]), float(shift[1])),
-                         window=_window(lay, p), cache=cache)
+    st: dict | None = {} if vert is not None else None
+    start = (float(shift[0]), float(shift[1]))
+    r = refine_masked(ga[r0:r0 + rows], gb[r0:r0 + rows], start, window=_window(lay, p), cache=cache, stats=st,
+                      information_below=p.vertical_below)
+    if r is None or st is None or "information" not in st:
+        return r
+    # Deviation: Sec. III.B, paper 2 uses the horizontal gradient of Eq. (2) only (it cancels the scan lines' z
+    # offsets); ours adds, for weakly matching pairs, the vertical gradient with a free offset per row, which
+    # cancels them as exactly, since the horizontal one carries the y displacement only through the texture
+    # (docs/drift.md, "Precision of the pairs")
+    va, vb, scale = vert()
+    sv: dict = {}
+    cv = prev_fft.setdefault("masked_v", {}) if prev_fft is not None else {}
+    rv = refine_rows(va[r0:r0 + rows], vb[r0:r0 + rows], start, window=_window(lay, p), scale=scale, cache=cv,
+                     stats=sv)
+    if rv is None:
+        return r
+    return _fused(r, st["information"], rv, sv["information"])
+
+
+def _fused(dh: tuple[float, float], ih: NDArray[np.float64], dv: tuple[float, float], iv: NDArray[np.float64]
+           ) -> tuple[float, float]:
+    """The horizontal refinement's displacement ``dh`` with its y combined with the vertical one's (beyond the paper).
+
+    ``y = (y_h / v_h + y_v / v_v) / (1 / v_h + 1 / v_v)``, the variances ``v`` the y entries of the inverse
+    Fisher information matrices ``ih`` and ``iv`` (the minimum-variance combination of two independent
+    measurements); ``x = x_h``. Not the two-dimensional combination ``(I_h + I_v)^-1 (I_h d_h + I_v d_v)``: on the
+    real ``.asd`` movie the vertical refinement's x was 0.7 px off the horizontal one's, per pair (18-28 of
+    their standard deviations; heavy-manipulation pairs: 2-3, docs/drift.md), and it took the movie's 0 -> 55
+    x 0.54 px from scikit-image's (0.41 px with x from Eq. (2)).
+    """
+    vh, vv = np.linalg.inv(ih)[0, 0], np.linalg.inv(iv)[0, 0]
+    if not (vh > 0 and vv > 0):
+        return dh
+    return float((dh[0] / vh + dv[0] / vv) / (1.0 / vh + 1.0 / vv)), float(dh[1])
 
 
 def _modes(vectors: NDArray[np.float64], n: int = 3) -> list[tuple[int, int]]:
@@ -474,7 +539,7 @@ def _modes(vectors: NDArray[np.float64], n: int = 3) -> list[tuple[int, int]]:
 
 def _verified_pair(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayout, p: EstimatorParams, bf,
                    usable: NDArray[np.bool_], cands: list[tuple[int, int]], coarse: tuple[int, int],
-                   prev_fft: dict | None, *, climb: bool) -> PairResult | None:
+                   prev_fft: dict | None, *, climb: bool, vert=None) -> PairResult | None:
     """The pair measured at the candidate integer shift with the largest matched area (beyond the paper).
 
     The blocks that match there (:func:`~nanoctl.drift._candidates.verify_by_match`) are the inliers, and the
@@ -500,7 +565,7 @@ def _verified_pair(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockL
     # energy term are taken about the start, so it is run again from its own result while that moves
     shift = np.array([float(best[0]), float(best[1])])
     for _ in range(4):
-        r = _masked(ga, gb, shift, lay, p, prev_fft)
+        r = _masked(ga, gb, shift, lay, p, prev_fft, vert)
         if r is None or np.abs(np.array(r) - best).max() > 1:
             break  # declined, or it left the verified shift's pixel
         step, shift = np.abs(np.array(r) - shift).max(), np.array(r)
@@ -559,7 +624,10 @@ def estimate_pair(prev: ArrayLike, cur: ArrayLike, params: EstimatorParams | Non
     a, b = check_frames([prev, cur], where="estimate_pair")
     ga, gb = _grad(a, p), _grad(b, p)
     lay, p = prepare(ga.shape, p)
-    return _pair_from_gradients(ga, gb, lay, p)
+    def vert():
+        (va, ra), (vb, rb) = _vertical(a, p), _vertical(b, p)
+        return va, vb, ra / rb
+    return _pair_from_gradients(ga, gb, lay, p, vert if _uses_vertical(p) else None)
 
 
 @dataclass(frozen=True, slots=True)
@@ -722,6 +790,7 @@ class _Linker:
         self.heights: dict[int, NDArray[np.float64]] = {}
         self.grads: dict[int, NDArray[np.float32]] = {}
         self.smooth: dict[int, NDArray[np.float32]] = {}
+        self.vgrads: dict[int, tuple] = {}  # vertical gradient images and their RMS (weak pairs' refinement)
         self.spectra: dict[int, dict[tuple[int, int], NDArray[np.complex64]]] = {}  # per frame and window offset
         self.image_fft: dict[int, dict] = {}  # whole-image rfft2 of the keyframes (residual iteration)
         self.key = -1
@@ -767,7 +836,7 @@ class _Linker:
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, self.p_local, prev_spectra=cached.get((0, 0)),
                            cur_spectra=self.spectra.get(j, {}).get((0, 0)) if o == (0, 0) else None,
                            offset=(0, 0), fields=fields, cur_offset=o, expect=pred,
-                           prev_fft=self.image_fft.setdefault(i, {}))
+                           prev_fft=self.image_fft.setdefault(i, {}), vert=self._vert(i, j))
         cached[(0, 0)] = fields[0].prev_spectra
         if o == (0, 0):
             self.spectra.setdefault(j, {})[(0, 0)] = cs
@@ -815,13 +884,27 @@ class _Linker:
         p = self.p if not (i == j - 1 and i != self.key) else self.p_neighbour
         r, cs = _pair_core(self.grads[i], self.grads[j], self.lay, p, prev_spectra=cached.get(po),
                            cur_spectra=self.spectra.get(j, {}).get((0, 0)), offset=offset, prev_offset=po,
-                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}), starts=starts)
+                           fields=fields, prev_fft=self.image_fft.setdefault(i, {}), starts=starts,
+                           vert=self._vert(i, j))
         self.spectra.setdefault(j, {})[(0, 0)] = cs
         bf = fields[0]
         off = (int(r.coarse[0]), int(r.coarse[1]))
         if off not in cached and len(cached) < 4:
             self.spectra.setdefault(i, {})[off] = bf.prev_spectra
         return r
+
+    def _vert(self, i: int, j: int):
+        """The vertical gradient images of frames ``i`` and ``j`` and the ratio of their RMS (:func:`_vertical`),
+        computed when first asked for and kept with the frame; None when the estimator does not use them."""
+        if not _uses_vertical(self.p):
+            return None
+
+        def get():
+            for n in (i, j):
+                if n not in self.vgrads:
+                    self.vgrads[n] = _vertical(self.heights[n], self.p)
+            return self.vgrads[i][0], self.vgrads[j][0], self.vgrads[i][1] / self.vgrads[j][1]
+        return get
 
     def add(self, frame: ArrayLike) -> int:
         """Measure one more frame; returns its index."""
@@ -928,7 +1011,7 @@ class _Linker:
     def _forget(self, k: int) -> None:
         """Keep only what the next frames can be measured against: the keyframes in use and frame ``k``."""
         keep = {k, self.key, *[x for x in reversed(self.keys) if x != self.key][:self.p.old_keyframes]}
-        for d in (self.heights, self.grads, self.smooth, self.spectra, self.image_fft):
+        for d in (self.heights, self.grads, self.smooth, self.vgrads, self.spectra, self.image_fft):
             for n in [n for n in d if n not in keep]:
                 del d[n]
 
