@@ -34,6 +34,10 @@ a few tenths of a pixel. Here the pixels decide instead:
    polymer's heavy-manipulation worst frame 0.101 -> 0.079 px, Si(7x7) noise and patches 0.064 -> 0.046
    (docs/drift.md, "Precision of the pairs").
 
+:func:`refine_rows` is the same refinement for the vertical gradient images, with a free z offset per scan
+line eliminated (beyond the paper): it gives the y displacement of weakly matching pairs, which Eq. (2)'s
+horizontal gradient carries only through the texture (``estimate._masked``).
+
 The weight ``rho^2`` is a soft inlier weight with no threshold to choose: near 1 where the content only
 moved and the image is clean, ``(SNR / (1 + SNR))^2`` where it only moved but is noisy, and about
 ``1 / n`` (the squared sampling spread of a correlation over ``n`` independent pixels) where the content
