@@ -350,8 +350,8 @@ def _pair_core(ga: NDArray[np.float32], gb: NDArray[np.float32], lay: BlockLayou
     block's peak search to ``params.local_radius`` px around it (see
     :func:`~nanoctl.drift.phase_correlation.block_motion`). ``starts`` are further integer displacements [px]
     (a prediction) that the match verification tries when the blocks find no common peak. ``vert`` (a callable
-    giving the vertical gradient images of both frames) lets the masked refinement of weak pairs use them too
-    (:func:`_masked`).
+    giving the vertical gradient images of both frames and their RMS ratio, :func:`_masked`) lets the masked
+    refinement of weak pairs use them too.
     """
     coarse = (0, 0)
     if offset is not None:
