@@ -252,6 +252,26 @@ def _fixed(R: int, C: int) -> tuple[NDArray[np.float64], NDArray[np.float64], ND
 _FIXED: dict[tuple[int, int], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = {}
 
 
+def _reference(prev: NDArray[np.float32], cache: dict | None, workers: int
+               ) -> tuple[NDArray[np.complex64], NDArray[np.float64]]:
+    """The reference's ``rfft2`` (kept in ``cache["F"]`` between calls) and the half spectrum's Hermitian weights."""
+    cache = {} if cache is None else cache
+    if "F" not in cache:
+        cache["F"] = scipy.fft.rfft2(prev, workers=workers)
+    return cache["F"], _fixed(*prev.shape)[2]
+
+
+def _solve(W: NDArray[np.float32], F: NDArray[np.complex64], d0y: float, d0x: float, wts: NDArray[np.float64],
+           max_steps: int, workers: int) -> tuple | None:
+    """:func:`_maximise` on the spectra of the weighted images ``W`` (``W[0]`` for ``c``, ``W[1]`` for ``E``'s gradient);
+    None when it declines or leaves the start's pixel (not trusted)."""
+    G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
+    r = _maximise(G, F, d0y, d0x, W.shape[-1], wts, max_steps)
+    if r is None or not (abs(r[0] - d0y) <= 1.0 and abs(r[1] - d0x) <= 1.0):
+        return None
+    return r
+
+
 def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tuple[float, float], *,
                   window: int, cache: dict | None = None, max_steps: int = 8, workers: int = 1,
                   stats: dict | None = None, information_below: float = 0.0) -> tuple[float, float] | None:
@@ -286,11 +306,7 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
     """
     R, C = prev.shape
     d0y, d0x = float(shift[0]), float(shift[1])
-    cache = {} if cache is None else cache
-    if "F" not in cache:
-        cache["F"] = scipy.fft.rfft2(prev, workers=workers)
-    F = cache["F"]
-    _, _, wts = _fixed(R, C)
+    F, wts = _reference(prev, cache, workers)
     B = np.ascontiguousarray(cur, dtype=np.float32)
     # prev moved by the estimate, exactly (a bilinear interpolation smooths the texture: on the Si(7x7) lattice it
     # made pasted content look like the original and doubled the error)
@@ -300,13 +316,10 @@ def refine_masked(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tu
     if not total > 0.0:
         return None
     # c(d) = sum w B prev(. - d) from the spectrum of w B, and its twin with A for B, whose gradient at d0 gives dE/dd
-    G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
-    r = _maximise(G, F, d0y, d0x, C, wts, max_steps)
+    r = _solve(W, F, d0y, d0x, wts, max_steps, workers)
     if r is None:
         return None
     dy, dx, H, c, E = r
-    if not (abs(dy - d0y) <= 1.0 and abs(dx - d0x) <= 1.0):
-        return None  # it left the block estimate's pixel: not trusted
     if stats is not None:
         stats["matched"] = total / (R * C)
         if stats["matched"] < information_below:
@@ -368,11 +381,7 @@ def refine_rows(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tupl
     """
     R, C = prev.shape
     d0y, d0x = float(shift[0]), float(shift[1])
-    cache = {} if cache is None else cache
-    if "F" not in cache:
-        cache["F"] = scipy.fft.rfft2(prev, workers=workers)
-    F = cache["F"]
-    _, _, wts = _fixed(R, C)
+    F, wts = _reference(prev, cache, workers)
     A = _moved(F, d0y, d0x, R, C, workers).astype(np.float64)
     B = np.asarray(cur, dtype=np.float64)
     Ac = ((A - A.mean(axis=1, keepdims=True)) * scale).astype(np.float32)
@@ -388,13 +397,10 @@ def refine_rows(prev: NDArray[np.float32], cur: NDArray[np.float32], shift: tupl
     W = np.empty((2, R, C), dtype=np.float32)
     np.multiply(w, Bt, out=W[0], casting="same_kind")  # w B~: c~(d)
     np.multiply(w, At, out=W[1], casting="same_kind")  # w A~: E~(d0) and its gradient
-    G = scipy.fft.rfft2(W, axes=(-2, -1), workers=workers)
-    r = _maximise(G, F, d0y, d0x, C, wts, max_steps)
+    r = _solve(W, F, d0y, d0x, wts, max_steps, workers)
     if r is None:
         return None
     dy, dx, H, c, E = r
-    if not (abs(dy - d0y) <= 1.0 and abs(dx - d0x) <= 1.0):
-        return None
     if stats is not None:
         stats["information"] = _information(H, float(np.sum(w * Bt * Bt)), c, E, R * C)
     return float(dy), float(dx)
