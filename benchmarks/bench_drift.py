@@ -7,7 +7,9 @@
 - the whole ``nanoctl drift estimate`` per extra 512 x 512 frame (the fastest of seven 40-frame runs minus the
   fastest of seven 2-frame runs, one process, one thread), beside the per-block skimage loop (upsample 20) over
   the consecutive pairs of the same run (its fastest of seven passes, each timed between our runs); the ratio is
-  printed;
+  printed. Both runs draw frame 1's vector field (``--vector-frame 1``): the default, the frame with the most
+  rejected blocks, draws markers and a legend in the 40-frame run only, a fixed 8-10 ms (minima of 7 draws) that
+  would be spread over the extra frames;
 - 1000 frames of 256 x 256 (a real HS-AFM frame moved by exact shifts) streamed from a generator: the
   peak memory traced stays far below the 524 MB the frames would take;
 - the real 142-frame ``sample_0.asd`` (AFMReader 0.0.7 sdist; not stored in ../shared, see its MANIFEST) when
@@ -89,15 +91,18 @@ def test_cli_per_frame_beside_skimage_loop(seq512, tmp_path):
         # machine; the extra frame's cost from the two minima (a difference of single runs went negative once,
         # 2026-12-16: one slow 2-frame run), the skimage loop's from its fastest pass (one pass measured after ours
         # ran 48-73 ms per frame on this machine within the hour)
+        # both runs draw the vector field of frame 1: by default the 40-frame run draws the frame with the most
+        # rejected blocks, whose markers and legend cost 8-10 ms more than frame 1's plain arrows (minima of 7 draws),
+        # a fixed cost that the difference would otherwise spread over the 38 extra frames (0.2-0.3 ms each)
+        same = ["--vector-frame", "1", "--quiet"]
         t2s, t40s, c2s, c40s, sks, skcs = [], [], [], [], [], []
         for _ in range(7):
             t0, c0 = time.perf_counter(), time.process_time()
-            assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), "--quiet"]) == 0
+            assert main(["drift", "estimate", str(tmp_path / "s2.npy"), "--out", str(tmp_path / "o2"), *same]) == 0
             t2s.append(time.perf_counter() - t0)
             c2s.append(time.process_time() - c0)
             t0, c0 = time.perf_counter(), time.process_time()
-            assert main(["drift", "estimate", str(tmp_path / "s40.npy"), "--out", str(tmp_path / "o40"),
-                         "--quiet"]) == 0
+            assert main(["drift", "estimate", str(tmp_path / "s40.npy"), "--out", str(tmp_path / "o40"), *same]) == 0
             t40s.append(time.perf_counter() - t0)
             c40s.append(time.process_time() - c0)
             t0, c0 = time.perf_counter(), time.process_time()
