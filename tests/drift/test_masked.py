@@ -155,6 +155,20 @@ def test_fused_combines_y_by_variance_keeps_x():
     ih = np.linalg.inv(np.diag([0.01 ** 2, 0.001 ** 2]))
     iv = np.linalg.inv(np.diag([0.02 ** 2, 0.0001 ** 2]))  # however precise its x, it is not used
     np.testing.assert_allclose(_fused((0.10, -0.5), ih, (0.20, -0.9), iv), (0.12, -0.5), rtol=1e-12)
+    # correlated x and y: the y variance is the inverse's entry, I_xx / det (here 2 / (2 * 3 - 1) = 0.4)
+    ic = np.array([[3.0, 1.0], [1.0, 2.0]])
+    np.testing.assert_allclose(np.linalg.inv(ic)[0, 0], 0.4)
+    np.testing.assert_allclose(_fused((0.0, 0.0), ic, (1.0, 5.0), np.diag([1 / 0.4, 1.0])), (0.5, 0.0), rtol=1e-12)
+    # an information matrix that is singular or not positive definite: the horizontal result, no error
+    assert _fused((0.1, -0.5), np.zeros((2, 2)), (0.2, -0.9), iv) == (0.1, -0.5)
+    assert _fused((0.1, -0.5), ih, (0.2, -0.9), np.array([[1.0, 2.0], [2.0, 1.0]])) == (0.1, -0.5)
+
+
+def test_rms_ratio_of_a_frame_without_vertical_texture():
+    from nanoctl.drift.estimate import _rms_ratio
+
+    assert _rms_ratio(2.0, 0.5) == 4.0
+    assert _rms_ratio(2.0, 0.0) == 1.0  # no division by zero: the refinement finds nothing to match there
 
 
 def test_vertical_below_is_validated():

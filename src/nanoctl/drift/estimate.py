@@ -521,10 +521,22 @@ def _fused(dh: tuple[float, float], ih: NDArray[np.float64], dv: tuple[float, fl
     their standard deviations; heavy-manipulation pairs: 2-3, docs/drift.md), and it took the movie's 0 -> 55
     x 0.54 px from scikit-image's (0.41 px with x from Eq. (2)).
     """
-    vh, vv = np.linalg.inv(ih)[0, 0], np.linalg.inv(iv)[0, 0]
+    vh, vv = _y_variance(ih), _y_variance(iv)
     if not (vh > 0 and vv > 0):
-        return dh
+        return dh  # an information matrix that is not positive definite: nothing to combine
     return float((dh[0] / vh + dv[0] / vv) / (1.0 / vh + 1.0 / vv)), float(dh[1])
+
+
+def _y_variance(info: NDArray[np.float64]) -> float:
+    """The y entry of the inverse of a 2 x 2 information matrix, ``I_xx / det I`` (NaN where ``det I <= 0``)."""
+    det = info[0, 0] * info[1, 1] - info[0, 1] * info[1, 0]
+    return float(info[1, 1] / det) if det > 0 else float("nan")
+
+
+def _rms_ratio(ra: float, rb: float) -> float:
+    """``ra / rb``, the scale of the reference's vertical gradient against the current frame's (1 where the current
+    frame has none: a frame constant along its columns, which the refinement then finds nothing in)."""
+    return ra / rb if rb > 0 else 1.0
 
 
 def _modes(vectors: NDArray[np.float64], n: int = 3) -> list[tuple[int, int]]:
@@ -624,9 +636,11 @@ def estimate_pair(prev: ArrayLike, cur: ArrayLike, params: EstimatorParams | Non
     a, b = check_frames([prev, cur], where="estimate_pair")
     ga, gb = _grad(a, p), _grad(b, p)
     lay, p = prepare(ga.shape, p)
+
     def vert():
         (va, ra), (vb, rb) = _vertical(a, p), _vertical(b, p)
-        return va, vb, ra / rb
+        return va, vb, _rms_ratio(ra, rb)
+
     return _pair_from_gradients(ga, gb, lay, p, vert if _uses_vertical(p) else None)
 
 
@@ -903,7 +917,8 @@ class _Linker:
             for n in (i, j):
                 if n not in self.vgrads:
                     self.vgrads[n] = _vertical(self.heights[n], self.p)
-            return self.vgrads[i][0], self.vgrads[j][0], self.vgrads[i][1] / self.vgrads[j][1]
+            return self.vgrads[i][0], self.vgrads[j][0], _rms_ratio(self.vgrads[i][1], self.vgrads[j][1])
+
         return get
 
     def add(self, frame: ArrayLike) -> int:
