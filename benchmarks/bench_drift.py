@@ -175,10 +175,21 @@ def test_real_sample0_asd_jumps_and_blanks():
     print(f"\nsample_0.asd: {fr.shape[0]} frames in {dt:.1f} s; origin {r.origin}; no number: "
           f"{np.nonzero(~r.valid)[0].tolist()}")
     assert not r.valid[:13].any()  # MANIFEST: frames 0-12 blank
+    from skimage.registration import phase_cross_correlation
+
+    p = EstimatorParams()
     for a, b in ((38, 44), (35, 45), (36, 46), (44, 50), (45, 140), (60, 120)):
-        d = estimate_pair(fr[a], fr[b]).shift  # direct measurement across the jumps / the static part
+        pair = estimate_pair(fr[a], fr[b])  # direct measurement across the jumps / the static part
+        d, by = pair.shift, "ours"
+        if not pair.valid:
+            # our direct measurement declines (36 -> 46: its inlier blocks disagree with the matched area): the
+            # reference is then scikit-image's whole-image phase correlation of the same gradient images (upsample
+            # 20, disambiguate), whose shift registers the moving image, so the feature displacement is
+            # phase_cross_correlation(cur, prev)
+            d = phase_cross_correlation(_grad(fr[b], p), _grad(fr[a], p), upsample_factor=20, disambiguate=True)[0]
+            by = "skimage"
         seq = r.drift[b] - r.drift[a]
-        print(f"  {a} -> {b}: direct {np.round(d, 2)}, from the sequence {np.round(seq, 2)}")
-        # within 1 px: direct measurements on this noisy movie with moving molecules differ by up to ~0.7 px from
+        print(f"  {a} -> {b}: direct ({by}) {np.round(d, 2)}, from the sequence {np.round(seq, 2)}")
+        # within 1 px: direct measurements on this noisy movie with moving molecules differ by up to ~0.8 px from
         # the globally solved ones; the failure this guards against was 19 / 58 px off (issue 10)
         assert np.all(np.abs(seq - d) < 1.0)
