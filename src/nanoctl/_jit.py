@@ -159,8 +159,8 @@ _PLAIN_SHAPE_ERRORS = _plain_shape_errors()
 
 #: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run, in one
 #: process [s] (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine, 14eccb7: 102.5 - 37.7 s
-#: one experiment at a time; 47-51 - 18-19 s with two at a time, i.e. about 30 s per lane); the notice quotes it
-#: per lane.
+#: one experiment at a time; with two at a time and ``../shared`` beside the tree, fifth pass: 47-57 s cold against
+#: 18-24 s warm, 25-37 s more, i.e. about 30 s per lane); the notice quotes it per lane.
 COLD_EXTRA_S = 65
 
 

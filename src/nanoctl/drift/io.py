@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import re
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,7 +43,7 @@ from numpy.typing import NDArray
 
 from nanoctl.errors import InputError
 
-__all__ = ["Stack", "finite_frames", "load_stack", "read_file", "SUPPORTED"]
+__all__ = ["Stack", "load_stack", "read_file", "SUPPORTED"]
 
 SUPPORTED = (".asd", ".gwy", ".ibw", ".jpk", ".h5-jpk", ".spm", ".000-.999 (Bruker)", ".stp", ".top", ".topostats",
              ".sxm", ".tif", ".tiff", ".npy")
@@ -485,9 +484,8 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
         Frame interval; overrides the metadata.
     check_finite : bool
         Refuse NaN or inf values here (reads every frame). False leaves that to the caller:
-        :func:`~nanoctl.drift.estimate.estimate_sequence` refuses them frame by frame from its gradient pass (a
-        memory-mapped ``.npy`` stack is then read once, not twice), or :func:`finite_frames` checks each frame
-        as a loop of one's own reaches it.
+        :func:`~nanoctl.drift.estimate.estimate_sequence` (and ``track``) refuse them frame by frame from the
+        gradient's own pass, so a memory-mapped ``.npy`` stack is read once, not twice.
 
     Returns
     -------
@@ -543,14 +541,3 @@ def load_stack(paths: list[str | Path] | str | Path, *, channel: str | None = No
             t = None
     return Stack(stack, px, t, ch, [str(p) for p in paths], unit, notes)
 
-
-def finite_frames(stack: Stack) -> Iterator[NDArray[np.float64]]:
-    """The frames of ``stack`` one at a time, each refused (InputError naming its source) when it holds NaN or inf.
-
-    For a stack loaded with ``check_finite=False``: the check then reads each frame just before the measurement
-    does (the frame is still in the cache when the measurement reads it).
-    """
-    for k, f in enumerate(stack.frames):
-        if not np.isfinite(f).all():
-            raise InputError(f"{stack.where}: frame {k} contains NaN or inf values.")
-        yield f
