@@ -60,6 +60,7 @@ from nanoctl._jit import kernel
 from nanoctl.control.model_learning_critic import rls_step  # the pendulum design's RLS step
 from nanoctl.errors import ConfigError
 from nanoctl.numerics.integrators import rk4_zoh_into
+from nanoctl.numerics.small import matmul_into, matmul_nt_into, matmul_tn_into, solve_into
 
 __all__ = ["N_FEATURES", "ArmModelLearningConfig", "ArmHyper", "arm_loop", "run_trial"]
 
@@ -234,21 +235,56 @@ def _riccati_step(P, qw, A, Bv, R, K, PA, PB, Pn):
 def _dare(A, Bv, qw, R, iters):
     """Stationary critic ``P = Q_h + A^T P A - A^T P B_v (R + B_v^T P B_v)^-1 B_v^T P A`` by the doubling
     algorithm (Chu, Fan, Lin & Wang 2004, "Structure-preserving algorithms for periodic discrete-time
-    algebraic Riccati equations", Int. J. Control 77(8)): ``A_k, G_k, H_k`` with ``H_k -> P``."""
+    algebraic Riccati equations", Int. J. Control 77(8)): ``A_k, G_k, H_k`` with ``H_k -> P``.
+
+    One step: ``M = I + G_k H_k``, ``A_k+1 = A_k M^-1 A_k``, ``G_k+1 = G_k + A_k M^-1 G_k A_k^T``,
+    ``H_k+1 = H_k + A_k^T H_k M^-1 A_k``; the two products with ``M^-1`` come from one solve with the
+    right-hand sides ``[A_k, G_k A_k^T]``.
+    """
     Ak = A.copy()
-    G = Bv @ Bv.T / R
+    G = np.empty((4, 4))
+    matmul_nt_into(Bv, Bv, G)
+    for i in range(4):
+        for j in range(4):
+            G[i, j] /= R
     H = np.zeros((4, 4))
     H[0, 0] = qw
     H[1, 1] = qw
-    I4 = np.eye(4)
+    M, LU, T, rhs, Z = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 8)), np.empty((4, 8))
+    Z1, Z2, An, Gn, Hn = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
     for _ in range(iters):
-        Minv = np.linalg.inv(I4 + G @ H)
-        An = Ak @ Minv @ Ak
-        Gn = G + Ak @ Minv @ G @ Ak.T
-        Hn = H + Ak.T @ H @ Minv @ Ak
-        done = np.max(np.abs(Hn - H)) <= 1e-12 * np.max(np.abs(Hn))
-        Ak, G, H = An, 0.5 * (Gn + Gn.T), 0.5 * (Hn + Hn.T)
-        if done:
+        matmul_into(G, H, M)
+        for i in range(4):
+            M[i, i] += 1.0
+        matmul_nt_into(G, Ak, T)
+        for i in range(4):
+            for j in range(4):
+                rhs[i, j] = Ak[i, j]
+                rhs[i, 4 + j] = T[i, j]
+        if not solve_into(M, rhs, LU, Z):  # M = I + G H is nonsingular for G, H >= 0; kept as a guard
+            break
+        for i in range(4):
+            for j in range(4):
+                Z1[i, j] = Z[i, j]  # M^-1 A_k
+                Z2[i, j] = Z[i, 4 + j]  # M^-1 G_k A_k^T
+        matmul_into(Ak, Z1, An)
+        matmul_into(Ak, Z2, Gn)
+        matmul_tn_into(Ak, H, T)
+        matmul_into(T, Z1, Hn)
+        change = 0.0
+        scale = 0.0
+        for i in range(4):
+            for j in range(4):
+                Gn[i, j] += G[i, j]
+                Hn[i, j] += H[i, j]
+                change = max(change, abs(Hn[i, j] - H[i, j]))
+                scale = max(scale, abs(Hn[i, j]))
+        for i in range(4):
+            for j in range(4):
+                Ak[i, j] = An[i, j]
+                G[i, j] = 0.5 * (Gn[i, j] + Gn[j, i])
+                H[i, j] = 0.5 * (Hn[i, j] + Hn[j, i])
+        if change <= 1e-12 * scale:
             break
     return H
 

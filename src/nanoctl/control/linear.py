@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 from nanoctl.numerics.discretize import zoh
+from nanoctl.numerics.small import matvec_into
 
 __all__ = ["lqr_gain", "pd_gain", "LinearFeedbackParams", "LTIParams", "linear_feedback_step", "lti_step"]
 
@@ -74,7 +75,8 @@ def linear_feedback_step(c, s, t, y, r, v, sig):
     if c.wrap:
         for i in range(m):
             e[i] = (e[i] + np.pi) % (2 * np.pi) - np.pi
-    w = c.K @ e
+    w = np.empty(m)
+    matvec_into(c.K, e, w)
     for i in range(m):
         v[i] = -w[i]
     return True

@@ -67,7 +67,7 @@ from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
 from nanoctl.errors import ConfigError
-from nanoctl.sim.integrators import rk4_step_into
+from nanoctl.numerics.integrators import rk4_step_into
 
 __all__ = ["ModelLearningCriticConfig", "MLCHyper", "critic_grid", "critic_tables", "mlc_loop", "rls_step", "run_trial", "N_FEATURES"]
 

@@ -23,7 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.sim.integrators import rk4_zoh
+from nanoctl.numerics.small import matmul_into, matmul_tn_into, matvec_into, matvec_tn_into
+from nanoctl.numerics.integrators import rk4_zoh
 
 __all__ = ["OptimumResult", "ilqr", "linearize_trajectory", "rollout", "zero_reference", "trajectory_cost", "wrap_angles",
            "output_error"]
@@ -194,43 +195,98 @@ def _backward_pass(X, U, Ur, A, B, Jr, Qv, R, mu, u_max, kff, K):
         Vx[i] = 2 * Qv[N] * X[N, i]
         Vxx[i, i] = 2 * Qv[N]
     L = np.zeros((m, m))
+    du, Qu, kk, t_m = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    Qx, t_n = np.empty(n), np.empty(n)
+    lxx, Vreg, Qxx, T_nn = np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    Quu, Qux, KK, T_mn = np.empty((m, m)), np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
+    T_nm, col = np.empty((n, m)), np.empty(m)
     for k in range(N - 1, -1, -1):
         Ak = A[k]
         Bk = B[k]
         Jk = Jr[k]
-        du = U[k] - Ur[k]
-        lx = np.zeros(n)
         Q = Qv[k]
-        for i in range(m):
-            lx[i] = 2 * Q * X[k, i]
-        lx -= 2 * R * (Jk.T @ du)
-        lu = 2 * R * du
-        lxx = 2 * R * (Jk.T @ Jk)
-        for i in range(m):
-            lxx[i, i] += 2 * Q
-        Vreg = Vxx + mu * np.eye(n)
-        Qx = lx + Ak.T @ Vx
-        Qu = lu + Bk.T @ Vx
-        Qxx = lxx + Ak.T @ (Vxx @ Ak)
-        Quu = 2 * R * np.eye(m) + Bk.T @ (Vreg @ Bk)
-        Qux = -2 * R * Jk + Bk.T @ (Vreg @ Ak)
+        for j in range(m):
+            du[j] = U[k, j] - Ur[k, j]
+        # l_x = 2 Q E^T E x - 2 R J^T du, l_u = 2 R du, l_xx = 2 R J^T J + 2 Q E^T E; then the Q-function
+        matvec_tn_into(Jk, du, t_n)
+        for i in range(n):
+            Qx[i] = (2 * Q * X[k, i] if i < m else 0.0) - 2 * R * t_n[i]
+        matvec_tn_into(Ak, Vx, t_n)
+        for i in range(n):
+            Qx[i] += t_n[i]  # Q_x = l_x + A^T V_x
+        matvec_tn_into(Bk, Vx, t_m)
+        for j in range(m):
+            Qu[j] = 2 * R * du[j] + t_m[j]  # Q_u = l_u + B^T V_x
+        matmul_tn_into(Jk, Jk, lxx)
+        for i in range(n):
+            for j in range(n):
+                lxx[i, j] *= 2 * R
+                Vreg[i, j] = Vxx[i, j]
+            if i < m:
+                lxx[i, i] += 2 * Q
+            Vreg[i, i] += mu
+        matmul_into(Vxx, Ak, T_nn)
+        matmul_tn_into(Ak, T_nn, Qxx)
+        for i in range(n):
+            for j in range(n):
+                Qxx[i, j] += lxx[i, j]  # Q_xx = l_xx + A^T V_xx A
+        matmul_into(Vreg, Bk, T_nm)
+        matmul_tn_into(Bk, T_nm, Quu)
+        for j in range(m):
+            Quu[j, j] += 2 * R  # Q_uu = 2 R I + B^T (V_xx + mu I) B
+        matmul_into(Vreg, Ak, T_nn)
+        matmul_tn_into(Bk, T_nn, Qux)
+        for j in range(m):
+            for i in range(n):
+                Qux[j, i] -= 2 * R * Jk[j, i]  # Q_ux = -2 R J + B^T (V_xx + mu I) A
         if not _cholesky(Quu, L):  # Q_uu must be positive definite, else raise the regularisation
             return False
-        kk = -_cholesky_solve(L, Qu)
-        KK = np.empty((m, n))
+        y = _cholesky_solve(L, Qu)
+        for j in range(m):
+            kk[j] = -y[j]
         for i in range(n):
-            KK[:, i] = -_cholesky_solve(L, np.ascontiguousarray(Qux[:, i]))
+            for j in range(m):
+                col[j] = Qux[j, i]
+            y = _cholesky_solve(L, col)
+            for j in range(m):
+                KK[j, i] = -y[j]
         # control limits: inputs that would saturate get no feedback (clamped step)
         for j in range(m):
             unew = U[k, j] + kk[j]
             if abs(unew) >= u_max[j]:
                 kk[j] = min(max(unew, -u_max[j]), u_max[j]) - U[k, j]
-                KK[j, :] = 0.0
-        kff[k] = kk
-        K[k] = KK
-        Vx = Qx + KK.T @ (Quu @ kk) + KK.T @ Qu + Qux.T @ kk
-        Vxx = Qxx + KK.T @ (Quu @ KK) + KK.T @ Qux + Qux.T @ KK
-        Vxx = 0.5 * (Vxx + Vxx.T)
+                for i in range(n):
+                    KK[j, i] = 0.0
+        for j in range(m):
+            kff[k, j] = kk[j]
+            for i in range(n):
+                K[k, j, i] = KK[j, i]
+        # V_x = Q_x + K^T Q_uu k + K^T Q_u + Q_ux^T k
+        matvec_into(Quu, kk, t_m)
+        for i in range(n):
+            a = 0.0
+            b = 0.0
+            c = 0.0
+            for j in range(m):
+                a += KK[j, i] * t_m[j]
+                b += KK[j, i] * Qu[j]
+                c += Qux[j, i] * kk[j]
+            Vx[i] = Qx[i] + a + b + c
+        # V_xx = Q_xx + K^T Q_uu K + K^T Q_ux + Q_ux^T K, symmetrised
+        matmul_into(Quu, KK, T_mn)
+        for i in range(n):
+            for j in range(n):
+                a = 0.0
+                b = 0.0
+                c = 0.0
+                for q in range(m):
+                    a += KK[q, i] * T_mn[q, j]
+                    b += KK[q, i] * Qux[q, j]
+                    c += Qux[q, i] * KK[q, j]
+                T_nn[i, j] = Qxx[i, j] + a + b + c
+        for i in range(n):
+            for j in range(n):
+                Vxx[i, j] = 0.5 * (T_nn[i, j] + T_nn[j, i])
     return True
 
 

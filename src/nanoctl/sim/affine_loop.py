@@ -22,27 +22,9 @@ from nanoctl._jit import kernel
 from nanoctl.control.adaptive_critic import ac_act_and_learn, ac_features_into
 from nanoctl.observers.nn_observer import obs_learn, obs_outputs, obs_predict_correct
 from nanoctl.numerics.integrators import rk4_step_into
+from nanoctl.numerics.small import norm_mat, norm_vec
 
 __all__ = ["run_affine_loop", "simulate", "run_arrays"]
-
-
-@kernel(inline=True)
-def _norm_vec(w):
-    """``sqrt(sum w^2)`` of a vector, summed in order without a temporary."""
-    acc = 0.0
-    for i in range(w.shape[0]):
-        acc += w[i] * w[i]
-    return np.sqrt(acc)
-
-
-@kernel(inline=True)
-def _norm_mat(W):
-    """Frobenius norm of a matrix, summed in row-major order without a temporary."""
-    acc = 0.0
-    for i in range(W.shape[0]):
-        for j in range(W.shape[1]):
-            acc += W[i, j] * W[i, j]
-    return np.sqrt(acc)
 
 
 @kernel
@@ -125,9 +107,9 @@ def run_affine_loop(dyn, dyn_into, p, x0, dt, substeps, refs, dist, dist_mode, x
         Jrec[k] = J
         Rrec[k] = r
         Ec[k] = ec
-        Norms[k, 0] = _norm_mat(Wa)
-        Norms[k, 1] = _norm_vec(Wc)
-        Norms[k, 2] = _norm_mat(Wo)
+        Norms[k, 0] = norm_mat(Wa)
+        Norms[k, 1] = norm_vec(Wc)
+        Norms[k, 2] = norm_mat(Wo)
         ok = True
         for i in range(x.shape[0]):
             X[k + 1, i] = x[i]

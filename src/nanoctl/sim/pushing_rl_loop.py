@@ -38,14 +38,13 @@ The uncompiled references are ``nanoctl._jit.pure(run_pushing_rl_loop)`` and
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from nanoctl._jit import kernel, pure
 from nanoctl.control.adaptive_critic import ac_act_and_learn, ac_features
 from nanoctl.control.nn_force import nn_force_control_k, nn_force_update_k
 from nanoctl.control.pushing_pd import pd_control_k
+from nanoctl.numerics.small import norm_mat, norm_vec
 from nanoctl.plants.pushing import PushingLoad
 from nanoctl.plants.pushing import pushing_step_k
 
@@ -127,8 +126,8 @@ def run_pushing_rl_loop(x0, P0, d0, p, modes, dt, substeps, refs, unit, tunit, d
         Jrec[k] = J
         Rrec[k] = r
         Ec[k] = ec
-        Norms[k, 0] = math.sqrt(np.sum(Wa * Wa))
-        Norms[k, 1] = math.sqrt(np.sum(Wc * Wc))
+        Norms[k, 0] = norm_mat(Wa)
+        Norms[k, 1] = norm_vec(Wc)
         if not _finite_within(x, x_bound) or not (np.isfinite(J) and np.isfinite(Norms[k, 0])
                                                    and np.isfinite(Norms[k, 1])):
             return k + 1
@@ -174,7 +173,7 @@ def run_pushing_force_loop(use_nn, x0, P0, d0, p, modes, dt, substeps, ref, dist
             En[k, i] = r[i] / lam[i]  # r = e' + Lambda e, Eq. (5.1), paper 3; r / Lambda = e_n
         x, P, q = _plant_sample(x, P, uin, q, dt, substeps, modes, sc, k, X, PP, OUT)
         zeta = OUT[k + 1, 0]
-        Norms[k, 0] = math.sqrt(np.sum(W * W))
+        Norms[k, 0] = norm_mat(W)
         if not _finite_within(x, x_bound) or not np.isfinite(Norms[k, 0]):
             return k + 1
     return n
