@@ -145,7 +145,8 @@ def test_make_controller_lqr_reproduces_the_experiments_baseline_bit_for_bit():
 
     cfg = pendulum.Config()
     dist = np.random.default_rng(5).uniform(-0.02, 0.02, (80, 1))
-    ref = _paper5.run_linear_trial(dyn=nanoctl.make_plant("pendulum").dynamics, p=np.array([1 / 3, 1.5, 9.8]),
+    pend = nanoctl.make_plant("pendulum")
+    ref = _paper5.run_linear_trial(dyn=pend.dynamics, p=pend.params.as_array(),
                                    x0=np.array([0.5, 0.0]), dt=cfg.dt, substeps=cfg.substeps, n_steps=80, dist=dist,
                                    dist_mode=0, u_max=np.array([cfg.torque_bound]), K=pendulum.lqr_gain_of(cfg),
                                    wrap=True)

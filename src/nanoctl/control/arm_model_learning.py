@@ -453,7 +453,7 @@ def run_trial(dyn, p: NDArray[np.float64], cfg: ArmModelLearningConfig, *, x0: N
     rep = np.zeros(n_steps)
     merr = np.zeros(n_steps)
     d = np.ascontiguousarray(np.asarray(dist, float).reshape(n_steps, 2))
-    n = int(arm_loop(dyn, in_place_form(dyn), np.asarray(p, float), np.asarray(x0, float), int(substeps), d,
+    n = int(arm_loop(dyn, in_place_form(dyn), p, np.asarray(x0, float), int(substeps), d,
                      cfg.hyper(), bool(output_feedback), W, P, X, U, Xhat, Gh, rep, merr))
     return {"t": np.arange(n + 1) * cfg.dt, "X": X[:n + 1], "U": U[:n], "Xhat": Xhat[:n], "G_hat": Gh[:n],
             "replans": rep[:n], "model_error": merr[:n], "W": W, "n_done": n, "diverged": n < n_steps}

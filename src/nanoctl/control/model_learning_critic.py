@@ -543,7 +543,7 @@ def run_trial(dyn, p: NDArray[np.float64], cfg: ModelLearningCriticConfig, *, x0
     sweeps = np.zeros(n_steps)
     merr = np.zeros(n_steps)
     d = np.ascontiguousarray(np.asarray(dist, float).reshape(n_steps))
-    n = int(mlc_loop(dyn, in_place_form(dyn), np.asarray(p, float), np.asarray(x0, float), int(substeps), d,
+    n = int(mlc_loop(dyn, in_place_form(dyn), p, np.asarray(x0, float), int(substeps), d,
                      cfg.hyper(), bool(output_feedback), W, P, V, G, X, U, Xhat, sweeps, merr))
     return {"t": np.arange(n + 1) * cfg.dt, "X": X[:n + 1], "U": U[:n].reshape(-1, 1), "Xhat": Xhat[:n],
             "sweeps": sweeps[:n], "model_error": merr[:n], "W": W, "V": V, "n_done": n, "diverged": n < n_steps}

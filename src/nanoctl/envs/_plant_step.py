@@ -31,8 +31,8 @@ __all__ = [
 ]
 
 
-def pendulum_params(m: float, l: float) -> np.ndarray:
-    """The pendulum's kernel parameter vector for mass ``m`` [kg] and length ``l`` [m]."""
+def pendulum_params(m: float, l: float):
+    """The pendulum's kernel parameters (a record read by name) for mass ``m`` [kg] and length ``l`` [m]."""
     from nanoctl.plants.pendulum import PendulumParams
 
     return PendulumParams(m=m, l=l).as_array()
@@ -46,8 +46,8 @@ def pendulum_step(x: np.ndarray, F: np.ndarray, p: np.ndarray, t: float, dt: flo
     return rk4_zoh(pendulum_dynamics, t, x, F, p, dt, substeps)
 
 
-def two_link_params() -> np.ndarray:
-    """The arm's kernel parameter vector (Table 2, paper 5, as the ``two_link`` experiment uses it)."""
+def two_link_params():
+    """The arm's kernel parameters, a record read by name (Table 2, paper 5, as the ``two_link`` experiment uses it)."""
     from nanoctl.plants.two_link import TwoLinkParams
 
     return TwoLinkParams().as_array()

@@ -7,7 +7,7 @@ the plant's in-place form ``f_into(t, x, u, p, dx)`` as well
 (:func:`nanoctl.plants.base.in_place_form`), so that a compiled loop allocates nothing per step.
 
 Symbols: ``t`` time [s], ``dt`` step [s], ``x`` state, ``u`` input held over
-the step (zero-order hold), ``p`` the plant's parameter vector.
+the step (zero-order hold), ``p`` the plant's kernel parameters (a vector or a record read by name).
 """
 
 from __future__ import annotations

@@ -36,8 +36,9 @@ def in_place_form(dynamics: Any) -> Any:
 class PlantParams(Protocol):
     """Frozen parameter object of a plant."""
 
-    def as_array(self) -> NDArray[np.float64]:
-        """The parameters as a float vector for kernels, in the order the dynamics expects."""
+    def as_array(self) -> Any:
+        """The parameters ``p`` the kernels read: a float vector in the order the dynamics expects, or (the
+        package's plants) a ``NamedTuple`` of floats read by name (``p.m``; ``np.asarray(p)`` is the vector)."""
         ...
 
 
@@ -69,7 +70,7 @@ class Plant:
             if sc is not None and (len(sc) != n or not all(v > 0 for v in sc)):
                 raise ConfigError(f"Plant {self.name}: `{nm}` must hold {n} values > 0, got {sc}.")
         if not hasattr(self.params, "as_array"):
-            raise ConfigError(f"Plant {self.name}: `params` must have an as_array() method (the kernel vector), "
+            raise ConfigError(f"Plant {self.name}: `params` must have an as_array() method (the kernel parameters), "
                               f"got {type(self.params).__name__}.")
 
     @property

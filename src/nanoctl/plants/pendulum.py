@@ -11,6 +11,7 @@ Symbols: m mass [kg], l length [m], g gravity [m/s^2].
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -18,7 +19,15 @@ from nanoctl._jit import kernel
 from nanoctl.errors import ConfigError
 from nanoctl.plants.base import Plant, register_in_place
 
-__all__ = ["PendulumParams", "pendulum_dynamics", "pendulum_dynamics_into", "make_pendulum", "wrap_angle"]
+__all__ = ["PendulumParams", "PendulumKernelParams", "pendulum_dynamics", "pendulum_dynamics_into", "make_pendulum", "wrap_angle"]
+
+
+class PendulumKernelParams(NamedTuple):
+    """The parameters the kernels read by name (:meth:`PendulumParams.as_array`); SI units."""
+
+    m: float  # mass [kg]
+    l: float  # length [m]
+    g: float  # gravity [m/s^2]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -34,9 +43,9 @@ class PendulumParams:
             if not getattr(self, name) > 0:
                 raise ConfigError(f"PendulumParams: `{name}` must be > 0, got {getattr(self, name)}.")
 
-    def as_array(self) -> np.ndarray:
-        """``[m, l, g]``."""
-        return np.array([self.m, self.l, self.g])
+    def as_array(self) -> PendulumKernelParams:
+        """The parameters ``p`` of the kernels, read by name (``p.m``); ``np.asarray(p)`` is ``[m, l, g]``."""
+        return PendulumKernelParams(m=float(self.m), l=float(self.l), g=float(self.g))
 
     @property
     def input_gain(self) -> float:
@@ -47,7 +56,7 @@ class PendulumParams:
 @kernel(inline=True)
 def pendulum_dynamics_into(t, x, u, p, dx):
     """In-place form of :func:`pendulum_dynamics`: writes dx/dt of Eq. (55), paper 5, into ``dx``."""
-    m, l, g = p[0], p[1], p[2]
+    m, l, g = p.m, p.l, p.g
     dx[0] = x[1]
     dx[1] = 3.0 / (4.0 * m * l * l) * (u[0] + m * g * l * np.sin(x[0]))  # Eq. (55), paper 5
 

@@ -15,6 +15,7 @@ holding it there needs the torque ``G(0)``. State ``x = [q1, q2, q1', q2']``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,8 +23,18 @@ from nanoctl._jit import kernel
 from nanoctl.errors import ConfigError
 from nanoctl.plants.base import Plant
 
-__all__ = ["TwoLinkParams", "two_link_dynamics", "two_link_gravity", "two_link_gravity_of_state", "two_link_mass",
+__all__ = ["TwoLinkParams", "TwoLinkKernelParams", "two_link_dynamics", "two_link_gravity", "two_link_gravity_of_state", "two_link_mass",
            "make_two_link"]
+
+
+class TwoLinkKernelParams(NamedTuple):
+    """The parameters the kernels read by name (:meth:`TwoLinkParams.as_array`); SI units."""
+
+    m1: float  # mass of link 1 [kg]
+    m2: float  # mass of link 2 [kg]
+    a1: float  # length of link 1 [m]
+    a2: float  # length of link 2 [m]
+    g: float  # gravity [m/s^2]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -41,15 +52,17 @@ class TwoLinkParams:
             if not getattr(self, name) > 0:
                 raise ConfigError(f"TwoLinkParams: `{name}` must be > 0, got {getattr(self, name)}.")
 
-    def as_array(self) -> np.ndarray:
-        """``[m1, m2, a1, a2, g]``."""
-        return np.array([self.m1, self.m2, self.a1, self.a2, self.g])
+    def as_array(self) -> TwoLinkKernelParams:
+        """The parameters ``p`` of the kernels, read by name (``p.m1``); ``np.asarray(p)`` is
+        ``[m1, m2, a1, a2, g]``."""
+        return TwoLinkKernelParams(m1=float(self.m1), m2=float(self.m2), a1=float(self.a1), a2=float(self.a2),
+                                   g=float(self.g))
 
 
 @kernel
 def two_link_mass(q, p):
     """Inertia matrix ``M(q)`` of Eq. (56), paper 5."""
-    m1, m2, a1, a2 = p[0], p[1], p[2], p[3]
+    m1, m2, a1, a2 = p.m1, p.m2, p.a1, p.a2
     al = (m1 + m2) * a1 * a1
     be = m2 * a2 * a2
     et = m2 * a1 * a2
@@ -65,7 +78,7 @@ def two_link_mass(q, p):
 @kernel
 def two_link_gravity(q, p):
     """Gravity torque ``G(q)`` of Eq. (56), paper 5 [N m]."""
-    m1, m2, a1, a2, g = p[0], p[1], p[2], p[3], p[4]
+    m1, m2, a1, a2, g = p.m1, p.m2, p.a1, p.a2, p.g
     al = (m1 + m2) * a1 * a1
     et = m2 * a1 * a2
     e1 = g / a1
@@ -78,7 +91,7 @@ def two_link_gravity(q, p):
 @kernel
 def two_link_dynamics(t, x, u, p):
     """Eq. (56), paper 5 solved for ``q''``: ``q'' = M^{-1} (tau - V - G)``."""
-    m2, a1, a2 = p[1], p[2], p[3]
+    m2, a1, a2 = p.m2, p.a1, p.a2
     et = m2 * a1 * a2
     q = x[0:2]
     dq1, dq2 = x[2], x[3]
