@@ -28,7 +28,7 @@ def test_readme_own_plant_example_runs_with_public_names_only(tmp_path, monkeypa
     text = (ROOT / "README.md").read_text()
     block = re.search(r"## Your own plant\s+```python\n(.*?)```", text, re.S).group(1)
     imports = set(re.findall(r"^(?:from|import) (\S+)", block, re.M))
-    assert imports == {"numpy", "control", "nanoctl"}  # nothing private
+    assert imports == {"typing", "numpy", "control", "nanoctl"}  # nothing private
     assert "nanoctl._" not in block
     monkeypatch.chdir(tmp_path)
     ns: dict = {}
