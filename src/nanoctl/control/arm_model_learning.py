@@ -340,15 +340,17 @@ def arm_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, X, U, Xhat
             # model learning: (x(k-1), tau(k-1)) -> q'(k) - q'(k-1), control-affine features
             _features(xprev[0], xprev[1], uprev[0], uprev[1], us, phi)
             if not use_obs:
-                rls_step(W, P, phi, xh[2] - xprev[2], xh[3] - xprev[3], lam, Pphi)
+                y0 = xh[2] - xprev[2]
+                y1 = xh[3] - xprev[3]
             elif k == 1:  # from rest (q'_hat(0) = 0): q(1) - q(0) = T q'(0) + (T/2) (q'(1) - q'(0))
-                rls_step(W, P, phi, (2.0 / dt) * (xh[0] - xprev[0] - dt * xprev[2]),
-                     (2.0 / dt) * (xh[1] - xprev[1] - dt * xprev[3]), lam, Pphi)
+                y0 = (2.0 / dt) * (xh[0] - xprev[0] - dt * xprev[2])
+                y1 = (2.0 / dt) * (xh[1] - xprev[1] - dt * xprev[3])
             else:  # measured angles only: q(k) - 2 q(k-1) + q(k-2) = (T/2) (dq'(k-1) + dq'(k-2))
                 for m in range(N_FEATURES):
                     phi[m] += phi2[m]
-                rls_step(W, P, phi, (2.0 / dt) * (xh[0] - 2.0 * xprev[0] + qprev2[0]),
-                     (2.0 / dt) * (xh[1] - 2.0 * xprev[1] + qprev2[1]), lam, Pphi)
+                y0 = (2.0 / dt) * (xh[0] - 2.0 * xprev[0] + qprev2[0])
+                y1 = (2.0 / dt) * (xh[1] - 2.0 * xprev[1] + qprev2[1])
+            rls_step(W, P, phi, y0, y1, lam, Pphi)  # one inlined copy of the update for the three cases
         else:
             ModelErr[k] = 0.0
         # the critic is recomputed when the learned input gain moved
