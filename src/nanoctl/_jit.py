@@ -157,11 +157,11 @@ def _plain_shape_errors() -> bool:
 
 _PLAIN_SHAPE_ERRORS = _plain_shape_errors()
 
-#: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run, in one
-#: process [s] (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine, 14eccb7: 102.5 - 37.7 s
-#: one experiment at a time; with two at a time and ``../shared`` beside the tree, fifth pass: 47-57 s cold against
-#: 18-24 s warm, 25-37 s more, i.e. about 30 s per lane); the notice quotes it per lane.
-COLD_EXTRA_S = 65
+#: Measured compile time of ``nanoctl reproduce --quick`` with an empty cache minus the warm run [s], summed over
+#: the lanes (docs/architecture.md, "Cold and warm runs", 2026-12-16, idle 2-core machine, two experiments at a
+#: time, ``../shared`` beside the tree; sixth pass, after the small-matrix loops: 44-48 s cold against 20-23 s
+#: warm, about 25 s more per lane); the notice quotes it per lane. A multiple of 5 (the notice rounds to 5 s).
+COLD_EXTRA_S = 50
 
 
 def cache_is_cold(folder: str | Path | None = None) -> bool:
