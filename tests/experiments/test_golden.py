@@ -3,9 +3,10 @@
 Golden numbers: ``tests/experiments/golden/<name>.json``, the numeric leaves of ``summary.json`` of
 ``nanoctl reproduce <name> --quick --seed 0`` (provenance and history inside each file; written by
 ``golden/make_golden.py``): first made at 24fccfa and kept bit-identical through the one-simulator refactoring,
-regenerated at 80630ef where issue 13 changed results on purpose. The comparison is exact: a refactoring keeps
-the arithmetic of every loop, so every figure must come out to the last bit; a deliberate change of results
-regenerates the copy and says so in its history.
+regenerated where a change of results was deliberate or unavoidable (each file's history says when and why:
+issue 13's new results; the sixth pass's small-matrix loops, whose last bits differ from BLAS's). The comparison
+is exact: a refactoring keeps the arithmetic of every loop, so every figure must come out to the last bit; a
+deliberate change of results regenerates the copy and says so in its history.
 """
 
 import importlib.util
