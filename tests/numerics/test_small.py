@@ -87,3 +87,49 @@ def test_arm_critic_dare_matches_scipy():
         P = _dare(A, Bv, 3.0, 0.1, 60)
         want = sl.solve_discrete_are(A, Bv, np.diag([3.0, 3.0, 0.0, 0.0]), 0.1 * np.eye(2))
         assert np.max(np.abs(P - want)) <= 1e-12 * np.max(np.abs(want))
+
+
+def _backward_pass_numpy(X, U, Ur, A, B, Jr, Qv, R, mu, u_max):
+    """The iLQR backward pass in NumPy matrix notation (the formulation the loops replaced), as the reference."""
+    N, m = U.shape
+    n = X.shape[1]
+    E = np.eye(n)[:m]
+    Vx = 2 * Qv[N] * E.T @ E @ X[N]
+    Vxx = 2 * Qv[N] * E.T @ E
+    kff, K = np.empty((N, m)), np.empty((N, m, n))
+    for k in range(N - 1, -1, -1):
+        Ak, Bk, Jk, du = A[k], B[k], Jr[k], U[k] - Ur[k]
+        lx = 2 * Qv[k] * E.T @ E @ X[k] - 2 * R * Jk.T @ du
+        Vreg = Vxx + mu * np.eye(n)
+        Qx, Qu = lx + Ak.T @ Vx, 2 * R * du + Bk.T @ Vx
+        Qxx = 2 * R * Jk.T @ Jk + 2 * Qv[k] * E.T @ E + Ak.T @ Vxx @ Ak
+        Quu = 2 * R * np.eye(m) + Bk.T @ Vreg @ Bk
+        Qux = -2 * R * Jk + Bk.T @ Vreg @ Ak
+        kk, KK = -np.linalg.solve(Quu, Qu), -np.linalg.solve(Quu, Qux)
+        for j in range(m):
+            if abs(U[k, j] + kk[j]) >= u_max[j]:
+                kk[j] = np.clip(U[k, j] + kk[j], -u_max[j], u_max[j]) - U[k, j]
+                KK[j] = 0.0
+        kff[k], K[k] = kk, KK
+        Vx = Qx + KK.T @ Quu @ kk + KK.T @ Qu + Qux.T @ kk
+        Vxx = Qxx + KK.T @ Quu @ KK + KK.T @ Qux + Qux.T @ KK
+        Vxx = 0.5 * (Vxx + Vxx.T)
+    return kff, K
+
+
+@pytest.mark.parametrize("n, m", [(2, 1), (4, 2)])
+def test_ilqr_backward_pass_matches_the_numpy_formulation(n, m):
+    from nanoctl.control.optimum import _backward_pass
+
+    rng = np.random.default_rng(n)
+    N = 60
+    X, U, Ur = rng.standard_normal((N + 1, n)), rng.standard_normal((N, m)), rng.standard_normal((N, m))
+    A = rng.standard_normal((N, n, n)) * 0.1 + np.eye(n)
+    B, Jr = rng.standard_normal((N, n, m)), rng.standard_normal((N + 1, m, n)) * 0.1
+    Qv, u_max = np.ones(N + 1), np.full(m, 2.5)  # some inputs saturate, some do not
+    kff, K = np.empty((N, m)), np.empty((N, m, n))
+    assert _backward_pass(X, U, Ur, A, B, Jr, Qv, 0.1, 1e-3, u_max, kff, K)
+    kff_ref, K_ref = _backward_pass_numpy(X, U, Ur, A, B, Jr, Qv, 0.1, 1e-3, u_max)
+    assert 0 < np.sum(np.all(K == 0.0, axis=2)) < N * m  # both branches of the control limits ran
+    np.testing.assert_allclose(kff, kff_ref, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(K, K_ref, rtol=1e-10, atol=1e-12)

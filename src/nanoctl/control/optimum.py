@@ -23,8 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from nanoctl._jit import kernel
-from nanoctl.numerics.small import matmul_into, matmul_tn_into, matvec_into, matvec_tn_into
 from nanoctl.numerics.integrators import rk4_zoh
+from nanoctl.numerics.small import matmul_into, matmul_tn_into, matvec_into, matvec_tn_into
 
 __all__ = ["OptimumResult", "ilqr", "linearize_trajectory", "rollout", "zero_reference", "trajectory_cost", "wrap_angles",
            "output_error"]
