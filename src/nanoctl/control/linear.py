@@ -75,10 +75,9 @@ def linear_feedback_step(c, s, t, y, r, v, sig):
     if c.wrap:
         for i in range(m):
             e[i] = (e[i] + np.pi) % (2 * np.pi) - np.pi
-    w = np.empty(m)
-    matvec_into(c.K, e, w)
+    matvec_into(c.K, e, v)
     for i in range(m):
-        v[i] = -w[i]
+        v[i] = -v[i]
     return True
 
 
