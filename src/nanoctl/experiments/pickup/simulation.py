@@ -38,21 +38,29 @@ def closed_loop(kind, c, s0, p, x0, W, Rho, dt, substeps, n):
     D0 = p.D0
     h = dt / substeps
     u = np.zeros(3)
+    y = np.empty(4)
     for k in range(n):
-        y = x + Rho[k]
+        for i in range(4):
+            y[i] = x[i] + Rho[k, i]  # the measurement
         s, v, sig = pickup_step(kind, c, s, y, D0)
         u[0] = c.head.m_p * v  # Eq. (5.13), paper 1: F_ext = m_p v
-        nk = np.zeros(2)
+        nk0 = 0.0
+        nk1 = 0.0
         for j in range(substeps):
             u[1] = W[k * substeps + j, 0]
             u[2] = W[k * substeps + j, 1]
             x, N = step_plant(x, u, p, h, 1)
-            nk += N / substeps
+            nk0 += N[0] / substeps
+            nk1 += N[1] / substeps
         V[k] = v
-        SIG[k] = sig
-        NC[k] = nk
-        X[k + 1] = x
-        if not (np.isfinite(x).all() and np.isfinite(v)):
+        NC[k, 0] = nk0
+        NC[k, 1] = nk1
+        finite = np.isfinite(v)
+        for i in range(4):
+            SIG[k, i] = sig[i]
+            X[k + 1, i] = x[i]
+            finite = finite and np.isfinite(x[i])
+        if not finite:
             return X, V, SIG, NC, k + 1
     return X, V, SIG, NC, n
 
