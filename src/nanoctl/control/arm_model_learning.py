@@ -239,7 +239,8 @@ def _dare(A, Bv, qw, R, iters):
 
     One step: ``M = I + G_k H_k``, ``A_k+1 = A_k M^-1 A_k``, ``G_k+1 = G_k + A_k M^-1 G_k A_k^T``,
     ``H_k+1 = H_k + A_k^T H_k M^-1 A_k``; the two products with ``M^-1`` come from one solve with the
-    right-hand sides ``[A_k, G_k A_k^T]``.
+    right-hand sides ``A_k`` and ``G_k A_k^T`` (the elimination acts on each column alike, so two calls of
+    :func:`~nanoctl.numerics.small.solve_into` give the same numbers as one with both stacked).
     """
     Ak = A.copy()
     G = np.empty((4, 4))
@@ -250,23 +251,16 @@ def _dare(A, Bv, qw, R, iters):
     H = np.zeros((4, 4))
     H[0, 0] = qw
     H[1, 1] = qw
-    M, LU, T, rhs, Z = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 8)), np.empty((4, 8))
-    Z1, Z2, An, Gn, Hn = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    M, LU, T, Z1, Z2 = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
+    An, Gn, Hn = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
     for _ in range(iters):
         matmul_into(G, H, M)
         for i in range(4):
             M[i, i] += 1.0
         matmul_nt_into(G, Ak, T)
-        for i in range(4):
-            for j in range(4):
-                rhs[i, j] = Ak[i, j]
-                rhs[i, 4 + j] = T[i, j]
-        if not solve_into(M, rhs, LU, Z):  # M = I + G H is nonsingular for G, H >= 0; kept as a guard
+        # M = I + G H is nonsingular for G, H >= 0; the check is a guard
+        if not (solve_into(M, Ak, LU, Z1) and solve_into(M, T, LU, Z2)):  # M^-1 A_k, M^-1 G_k A_k^T
             break
-        for i in range(4):
-            for j in range(4):
-                Z1[i, j] = Z[i, j]  # M^-1 A_k
-                Z2[i, j] = Z[i, 4 + j]  # M^-1 G_k A_k^T
         matmul_into(Ak, Z1, An)
         matmul_into(Ak, Z2, Gn)
         matmul_tn_into(Ak, H, T)
@@ -435,7 +429,7 @@ def arm_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, X, U, Xhat
     return n_steps
 
 
-def run_trial(dyn, p: NDArray[np.float64], cfg: ArmModelLearningConfig, *, x0: NDArray[np.float64], n_steps: int,
+def run_trial(dyn, p, cfg: ArmModelLearningConfig, *, x0: NDArray[np.float64], n_steps: int,
               dist: NDArray[np.float64], substeps: int, output_feedback: bool) -> dict:
     """One single-trial run from x0: no model, the prior guess of the input gain only.
 

@@ -519,7 +519,7 @@ def mlc_loop(dyn, dyn_into, p, x0, substeps, dist, hp, use_obs, W, P, V, G, X, U
     return n_steps
 
 
-def run_trial(dyn, p: NDArray[np.float64], cfg: ModelLearningCriticConfig, *, x0: NDArray[np.float64],
+def run_trial(dyn, p, cfg: ModelLearningCriticConfig, *, x0: NDArray[np.float64],
               n_steps: int, dist: NDArray[np.float64], substeps: int, output_feedback: bool,
               model0: NDArray[np.float64] | None = None) -> dict:
     """One single-trial run from x0: no model, zero critic, the prior guess of the input gain only.

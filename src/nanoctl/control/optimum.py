@@ -141,10 +141,9 @@ class OptimumResult:
 
 
 @kernel
-def _cholesky_solve(L, b):
-    """Solve ``L L^T y = b`` for the lower-triangular factor ``L`` (forward then back substitution)."""
+def _cholesky_solve_into(L, b, y):
+    """Solve ``L L^T y = b`` into ``y`` for the lower-triangular factor ``L`` (forward then back substitution)."""
     m = L.shape[0]
-    y = np.empty(m)
     for i in range(m):
         v = b[i]
         for j in range(i):
@@ -155,7 +154,6 @@ def _cholesky_solve(L, b):
         for j in range(i + 1, m):
             v -= L[j, i] * y[j]
         y[i] = v / L[i, i]
-    return y
 
 
 @kernel
@@ -199,7 +197,7 @@ def _backward_pass(X, U, Ur, A, B, Jr, Qv, R, mu, u_max, kff, K):
     Qx, t_n = np.empty(n), np.empty(n)
     lxx, Vreg, Qxx, T_nn = np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
     Quu, Qux, KK, T_mn = np.empty((m, m)), np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
-    T_nm, col = np.empty((n, m)), np.empty(m)
+    T_nm, col, y = np.empty((n, m)), np.empty(m), np.empty(m)  # work buffers: nothing allocated per step
     for k in range(N - 1, -1, -1):
         Ak = A[k]
         Bk = B[k]
@@ -241,13 +239,13 @@ def _backward_pass(X, U, Ur, A, B, Jr, Qv, R, mu, u_max, kff, K):
                 Qux[j, i] -= 2 * R * Jk[j, i]  # Q_ux = -2 R J + B^T (V_xx + mu I) A
         if not _cholesky(Quu, L):  # Q_uu must be positive definite, else raise the regularisation
             return False
-        y = _cholesky_solve(L, Qu)
+        _cholesky_solve_into(L, Qu, y)
         for j in range(m):
             kk[j] = -y[j]
         for i in range(n):
             for j in range(m):
                 col[j] = Qux[j, i]
-            y = _cholesky_solve(L, col)
+            _cholesky_solve_into(L, col, y)
             for j in range(m):
                 KK[j, i] = -y[j]
         # control limits: inputs that would saturate get no feedback (clamped step)

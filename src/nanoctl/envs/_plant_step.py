@@ -38,7 +38,7 @@ def pendulum_params(m: float, l: float):
     return PendulumParams(m=m, l=l).as_array()
 
 
-def pendulum_step(x: np.ndarray, F: np.ndarray, p: np.ndarray, t: float, dt: float, substeps: int) -> np.ndarray:
+def pendulum_step(x: np.ndarray, F: np.ndarray, p, t: float, dt: float, substeps: int) -> np.ndarray:
     """``x(k+1)`` of the pendulum with the torque ``F`` [N m] held over ``dt`` [s] (RK4, ``substeps``)."""
     from nanoctl.plants.pendulum import pendulum_dynamics
     from nanoctl.sim.integrators import rk4_zoh
@@ -53,7 +53,7 @@ def two_link_params():
     return TwoLinkParams().as_array()
 
 
-def two_link_step(x: np.ndarray, tau: np.ndarray, p: np.ndarray, t: float, dt: float, substeps: int) -> np.ndarray:
+def two_link_step(x: np.ndarray, tau: np.ndarray, p, t: float, dt: float, substeps: int) -> np.ndarray:
     """``x(k+1)`` of the two-link arm with the joint torques ``tau`` [N m] held over ``dt`` [s]."""
     from nanoctl.plants.two_link import two_link_dynamics
     from nanoctl.sim.integrators import rk4_zoh
@@ -61,7 +61,7 @@ def two_link_step(x: np.ndarray, tau: np.ndarray, p: np.ndarray, t: float, dt: f
     return rk4_zoh(two_link_dynamics, t, x, tau, p, dt, substeps)
 
 
-def two_link_gravity(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+def two_link_gravity(q: np.ndarray, p) -> np.ndarray:
     """Gravity torque ``G(q)`` of Eq. (56), paper 5 [N m]."""
     from nanoctl.plants.two_link import two_link_gravity as G
 
@@ -76,21 +76,21 @@ def pickup_params(cfg):
     return P, P.as_array()
 
 
-def pickup_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+def pickup_step(x: np.ndarray, u: np.ndarray, p, h: float) -> tuple[np.ndarray, np.ndarray]:
     """One RK4 step ``h`` [s] of the pick-up with ``u = [F_ext, w_p, w_b]`` [N]; returns ``(x, [N_bp, N_bs])``."""
     from nanoctl.plants.pickup import step_plant
 
     return step_plant(x, u, p, h, 1)
 
 
-def pickup_gap(x: np.ndarray, p: np.ndarray) -> float:
+def pickup_gap(x: np.ndarray, p) -> float:
     """Probe-ball gap ``D_2`` [m], Eq. (4.3), paper 1."""
     from nanoctl.plants.pickup import gap
 
     return float(gap(x, p))
 
 
-def pickup_gap_rate(x: np.ndarray, p: np.ndarray) -> float:
+def pickup_gap_rate(x: np.ndarray, p) -> float:
     """``D_2_dot`` [m/s], Eq. (5.2), paper 1."""
     from nanoctl.plants.pickup import gap_rate
 

@@ -11,8 +11,8 @@ import numpy as np
 
 from nanoctl._jit import kernel
 
-__all__ = ["vec4", "norm_vec", "norm_mat", "matmul_into", "matmul_tn_into", "matmul_nt_into", "matvec_into", "matvec_tn_into",
-           "solve_into"]
+__all__ = ["vec4", "norm_vec", "norm_mat", "matmul_into", "matmul_tn_into", "matmul_nt_into", "matvec_into",
+           "matvec_tn_into", "solve_into"]
 
 
 @kernel(inline=True)
